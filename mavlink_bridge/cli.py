@@ -1,0 +1,63 @@
+"""The ``blovl`` command line.
+
+Each group of subcommands lives in its own module with a ``register(subparsers)`` function;
+this module builds the parser, configures logging and turns errors into one line and an exit code:
+
+- 0 success
+- 1 a MAVLink operation failed (BridgeError)
+- 2 bad input: a scenario, plan, flag or file that is invalid (ScenarioError, usage errors)
+- 3 no path found (NoPathError) or another planning failure
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from planner.errors import NoPathError, PlanningError, ScenarioError
+
+from . import cli_mission, cli_planner, cli_sim
+from .errors import BridgeError
+
+__all__ = ["main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="blovl", description="3D mission planner (BLOVL3D) with MAVLink upload and a mock "
+                                  "autopilot.")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more log output (-vv for debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in (cli_planner, cli_mission, cli_sim):
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except ScenarioError as exc:
+        print(f"blovl: error: {exc}", file=sys.stderr)
+        return 2
+    except NoPathError as exc:
+        print(f"blovl: no path: {exc}", file=sys.stderr)
+        return 3
+    except PlanningError as exc:
+        print(f"blovl: planning failed: {exc}", file=sys.stderr)
+        return 3
+    except BridgeError as exc:
+        print(f"blovl: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("blovl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""The planner's output: a Plan (waypoints in local ENU metres, its length and statistics)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import ScenarioError
+from .scenario import Origin
+
+__all__ = ["Plan", "path_length"]
+
+
+def path_length(waypoints: np.ndarray) -> float:
+    """Sum of the Euclidean lengths of the segments of an (N, D) path, in metres."""
+    w = np.asarray(waypoints, dtype=float)
+    if len(w) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Plan:
+    """A planned path. ``waypoints`` is (N, 3) ENU metres, first the start, last the target.
+
+    ``stats`` holds what the planner measured (iterations, planes tried, time_s, ...).
+    ``origin`` is copied from the scenario so that the plan alone can be turned into a mission.
+    """
+
+    waypoints: np.ndarray
+    planner: str
+    stats: Mapping[str, Any] = field(default_factory=dict)
+    origin: Origin | None = None
+    scenario_name: str = ""
+    length_m: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        w = np.array(self.waypoints, dtype=float)
+        if w.ndim != 2 or w.shape[1] != 3 or len(w) < 2:
+            raise ScenarioError(f"plan: waypoints must be (N >= 2, 3), got shape {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ScenarioError("plan: waypoints must be finite")
+        w.setflags(write=False)
+        object.__setattr__(self, "waypoints", w)
+        object.__setattr__(self, "stats", dict(self.stats))
+        object.__setattr__(self, "length_m", path_length(w))
+
+    def waypoints_wgs84(self) -> np.ndarray:
+        """(N, 3) [lat_deg, lon_deg, alt_rel_m]: the ENU "up" is kept as the altitude above the
+        origin (MAVLink frame 6), not the ellipsoidal height of the tangent plane."""
+        if self.origin is None:
+            raise ScenarioError("plan: no geographic origin, so no WGS84 waypoints")
+        import pymap3d
+
+        w = self.waypoints
+        lat, lon, _ = pymap3d.enu2geodetic(w[:, 0], w[:, 1], w[:, 2], self.origin.lat_deg,
+                                           self.origin.lon_deg, self.origin.alt_m)
+        return np.column_stack([lat, lon, w[:, 2]])
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {
+            "scenario": self.scenario_name,
+            "planner": self.planner,
+            "length_m": self.length_m,
+            "waypoints": self.waypoints.tolist(),
+        }
+        if self.origin is not None:
+            d["origin"] = self.origin.to_dict()
+            d["waypoints_wgs84"] = self.waypoints_wgs84().tolist()
+        d["stats"] = _jsonable(self.stats)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Any) -> "Plan":
+        if not isinstance(d, Mapping):
+            raise ScenarioError(f"plan: expected a JSON object, got {type(d).__name__}")
+        for key in ("waypoints", "planner"):
+            if key not in d:
+                raise ScenarioError(f"plan: missing field {key!r}")
+        origin = d.get("origin")
+        return cls(waypoints=d["waypoints"], planner=str(d["planner"]),
+                   stats=d.get("stats", {}), scenario_name=str(d.get("scenario", "")),
+                   origin=None if origin is None else Origin.from_dict(origin))
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, Mapping):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    return v

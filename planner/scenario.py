@@ -1,0 +1,447 @@
+"""Scenario model: obstacles, start, target and constraints, with validation.
+
+A scenario is local east/north/up metres around an optional geographic origin. Every obstacle is a
+vertical prism over a simple polygon footprint (convex or not) from ``base`` to ``top``.
+
+>>> s = Scenario.from_dict({"start": [0, 0, 20], "target": [100, 0, 20], "obstacles": [
+...     {"id": 1, "footprint": [[40, -10], [60, -10], [60, 10], [40, 10]], "base": 0, "top": 50}]})
+>>> len(s.obstacles), s.obstacles[0].top
+(1, 50.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from .errors import ScenarioError
+
+__all__ = ["Origin", "Obstacle", "Scenario", "DEFAULT_MIN_ALT", "DEFAULT_CLEARANCE"]
+
+DEFAULT_MIN_ALT = 0.0
+DEFAULT_CLEARANCE = 0.0
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v) if not math.isfinite(v) else f"{v:g}"
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "(" + ", ".join(_fmt(float(x)) if _is_number(x) else repr(x) for x in v) + ")"
+    return repr(v)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+def _finite_float(value: Any, what: str) -> float:
+    if not _is_number(value):
+        raise ScenarioError(f"{what}: expected a number, got {value!r}")
+    f = float(value)
+    if not math.isfinite(f):
+        raise ScenarioError(f"{what}: must be finite, got {f!r}")
+    return f
+
+
+def _point3(value: Any, what: str) -> np.ndarray:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ScenarioError(f"{what}: expected [x, y, z] in metres, got {value!r}")
+    arr = np.array([_finite_float(v, f"{what}[{i}]") for i, v in enumerate(value)], dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, kw_only=True)
+class Origin:
+    """Geographic origin of the local ENU frame: WGS84 degrees, ``alt_m`` metres AMSL of the ground."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        lat = _finite_float(self.lat_deg, "origin.lat")
+        lon = _finite_float(self.lon_deg, "origin.lon")
+        alt = _finite_float(self.alt_m, "origin.alt")
+        if not -90.0 <= lat <= 90.0:
+            raise ScenarioError(f"origin.lat: must be within [-90, 90] degrees, got {lat:g}")
+        if not -180.0 <= lon <= 180.0:
+            raise ScenarioError(f"origin.lon: must be within [-180, 180] degrees, got {lon:g}")
+        object.__setattr__(self, "lat_deg", lat)
+        object.__setattr__(self, "lon_deg", lon)
+        object.__setattr__(self, "alt_m", alt)
+
+    @classmethod
+    def from_dict(cls, d: Any) -> "Origin":
+        if not isinstance(d, Mapping):
+            raise ScenarioError(f"origin: expected an object with lat, lon, alt, got {d!r}")
+        for key in ("lat", "lon"):
+            if key not in d:
+                raise ScenarioError(f"origin: missing field {key!r}")
+        return cls(lat_deg=d["lat"], lon_deg=d["lon"], alt_m=d.get("alt", 0.0))
+
+    def to_dict(self) -> dict:
+        return {"lat": self.lat_deg, "lon": self.lon_deg, "alt": self.alt_m}
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Obstacle:
+    """A vertical prism: a simple polygon ``footprint`` (N, 2) extruded from ``base`` to ``top``.
+
+    The footprint may be given in any vertex order, closed or not; it is stored counter-clockwise
+    and not closed. Non-convex footprints are valid.
+    """
+
+    id: int | str
+    footprint: np.ndarray
+    base: float
+    top: float
+    polygon: Polygon = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        oid = self.id
+        if isinstance(oid, bool) or not isinstance(oid, (int, str, np.integer)):
+            raise ScenarioError(f"obstacle {oid!r}: id must be an integer or a string")
+        if isinstance(oid, np.integer):
+            oid = int(oid)
+            object.__setattr__(self, "id", oid)
+        name = f"obstacle {oid}"
+        base = _finite_float(self.base, f"{name}: base")
+        top = _finite_float(self.top, f"{name}: top")
+        if top <= base:
+            raise ScenarioError(f"{name}: top {top:g} must be above base {base:g}")
+        raw = self.footprint
+        if isinstance(raw, np.ndarray):
+            raw = raw.tolist()
+        if not isinstance(raw, (list, tuple)):
+            raise ScenarioError(f"{name}: footprint must be a list of [x, y], got {raw!r}")
+        pts = []
+        for i, p in enumerate(raw):
+            if not isinstance(p, (list, tuple)) or len(p) != 2:
+                raise ScenarioError(f"{name}: footprint vertex {i} must be [x, y], got {p!r}")
+            pts.append((_finite_float(p[0], f"{name}: footprint vertex {i} x"),
+                        _finite_float(p[1], f"{name}: footprint vertex {i} y")))
+        # Drop a closing vertex and consecutive repeats: they carry no shape.
+        clean: list[tuple[float, float]] = []
+        for p in pts:
+            if not clean or p != clean[-1]:
+                clean.append(p)
+        if len(clean) > 1 and clean[0] == clean[-1]:
+            clean.pop()
+        if len(clean) < 3:
+            raise ScenarioError(f"{name}: footprint needs at least 3 distinct vertices, got {len(clean)}")
+        poly = Polygon(clean)
+        if poly.area <= 0.0:
+            raise ScenarioError(f"{name}: footprint has zero area")
+        if not poly.is_valid:
+            reason = shapely.is_valid_reason(poly)
+            raise ScenarioError(f"{name}: footprint is not a simple polygon ({reason})")
+        poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else \
+            shapely.geometry.polygon.orient(poly, 1.0)
+        fp = np.asarray(poly.exterior.coords, dtype=float)[:-1]
+        fp.setflags(write=False)
+        object.__setattr__(self, "footprint", fp)
+        object.__setattr__(self, "base", base)
+        object.__setattr__(self, "top", top)
+        object.__setattr__(self, "polygon", poly)
+
+    @classmethod
+    def from_dict(cls, d: Any, index: int = 0) -> "Obstacle":
+        if not isinstance(d, Mapping):
+            raise ScenarioError(f"obstacles[{index}]: expected an object, got {d!r}")
+        oid = d.get("id", index)
+        for key in ("footprint", "top"):
+            if key not in d:
+                raise ScenarioError(f"obstacle {oid}: missing field {key!r}")
+        return cls(id=oid, footprint=d["footprint"], base=d.get("base", 0.0), top=d["top"])
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "footprint": self.footprint.tolist(), "base": self.base,
+                "top": self.top}
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Obstacle):
+            return NotImplemented
+        return (self.id == other.id and self.base == other.base and self.top == other.top
+                and self.footprint.shape == other.footprint.shape
+                and bool(np.all(self.footprint == other.footprint)))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def point_prism_distance(points: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
+    """Euclidean distance (M, K) from each 3D point to each solid prism (0 inside).
+
+    A prism is the product of its footprint and the interval [base, top], so the squared
+    distance is the squared horizontal distance to the footprint plus the squared vertical
+    distance to the interval.
+    """
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    if not obstacles:
+        return np.zeros((len(pts), 0))
+    polys = np.array([o.polygon for o in obstacles], dtype=object)
+    base = np.array([o.base for o in obstacles])
+    top = np.array([o.top for o in obstacles])
+    p2 = shapely.points(pts[:, :2])
+    dh = shapely.distance(p2[:, None], polys[None, :])
+    z = pts[:, 2:3]
+    dz = np.maximum(0.0, np.maximum(base[None, :] - z, z - top[None, :]))
+    return np.hypot(dh, dz)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Scenario:
+    """A planning problem in local ENU metres.
+
+    ``clearance`` is the distance the path keeps from every obstacle; ``min_alt``/``max_alt``
+    bound its altitude (``max_alt`` None: no upper bound).
+    """
+
+    start: np.ndarray
+    target: np.ndarray
+    obstacles: tuple[Obstacle, ...] = ()
+    clearance: float = DEFAULT_CLEARANCE
+    min_alt: float = DEFAULT_MIN_ALT
+    max_alt: float | None = None
+    name: str = "scenario"
+    origin: Origin | None = None
+
+    def __post_init__(self) -> None:
+        start = _point3(self.start, "start")
+        target = _point3(self.target, "target")
+        clearance = _finite_float(self.clearance, "clearance")
+        if clearance < 0:
+            raise ScenarioError(f"clearance: must be >= 0 m, got {clearance:g}")
+        min_alt = _finite_float(self.min_alt, "min_alt")
+        max_alt = None if self.max_alt is None else _finite_float(self.max_alt, "max_alt")
+        if max_alt is not None and max_alt <= min_alt:
+            raise ScenarioError(f"max_alt: {max_alt:g} must be above min_alt {min_alt:g}")
+        if not isinstance(self.name, str):
+            raise ScenarioError(f"name: expected a string, got {self.name!r}")
+        if self.origin is not None and not isinstance(self.origin, Origin):
+            raise ScenarioError(f"origin: expected an Origin, got {self.origin!r}")
+        obstacles = tuple(self.obstacles)
+        for o in obstacles:
+            if not isinstance(o, Obstacle):
+                raise ScenarioError(f"obstacles: expected Obstacle objects, got {o!r}")
+        seen: set = set()
+        for o in obstacles:
+            if o.id in seen:
+                raise ScenarioError(f"obstacle {o.id}: duplicate id")
+            seen.add(o.id)
+        for label, p in (("start", start), ("target", target)):
+            z = float(p[2])
+            if z < min_alt or (max_alt is not None and z > max_alt):
+                hi = "inf" if max_alt is None else f"{max_alt:g}"
+                raise ScenarioError(
+                    f"{label} {_fmt(p)}: altitude {z:g} m is outside [min_alt, max_alt] = "
+                    f"[{min_alt:g}, {hi}]")
+        if obstacles:
+            d = point_prism_distance(np.stack([start, target]), obstacles)
+            for row, label, p in ((0, "start", start), (1, "target", target)):
+                k = int(np.argmin(d[row]))
+                if d[row, k] < clearance or (clearance == 0.0 and d[row, k] <= 0.0
+                                             and _strictly_inside(p, obstacles[k])):
+                    what = "inside" if d[row, k] == 0.0 else f"{d[row, k]:.2f} m from"
+                    raise ScenarioError(
+                        f"{label} {_fmt(p)} is {what} obstacle {obstacles[k].id}, closer than "
+                        f"the clearance {clearance:g} m")
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "target", target)
+        object.__setattr__(self, "clearance", clearance)
+        object.__setattr__(self, "min_alt", min_alt)
+        object.__setattr__(self, "max_alt", max_alt)
+        object.__setattr__(self, "obstacles", obstacles)
+
+    # -- dict / JSON form (ARCHITECTURE.md) ---------------------------------------------------
+
+    @classmethod
+    def from_dict(cls, d: Any) -> "Scenario":
+        """Build from the JSON object of ARCHITECTURE.md (unknown keys are ignored)."""
+        if not isinstance(d, Mapping):
+            raise ScenarioError(f"scenario: expected a JSON object, got {type(d).__name__}")
+        for key in ("start", "target", "obstacles"):
+            if key not in d:
+                raise ScenarioError(f"scenario: missing field {key!r}")
+        obs = d["obstacles"]
+        if not isinstance(obs, list):
+            raise ScenarioError(f"obstacles: expected a list, got {type(obs).__name__}")
+        origin = d.get("origin")
+        return cls(
+            name=d.get("name", "scenario"),
+            origin=None if origin is None else Origin.from_dict(origin),
+            start=d["start"],
+            target=d["target"],
+            clearance=d.get("clearance", DEFAULT_CLEARANCE),
+            min_alt=d.get("min_alt", DEFAULT_MIN_ALT),
+            max_alt=d.get("max_alt"),
+            obstacles=tuple(Obstacle.from_dict(o, i) for i, o in enumerate(obs)),
+        )
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"name": self.name}
+        if self.origin is not None:
+            d["origin"] = self.origin.to_dict()
+        d["start"] = self.start.tolist()
+        d["target"] = self.target.tolist()
+        d["clearance"] = self.clearance
+        d["min_alt"] = self.min_alt
+        if self.max_alt is not None:
+            d["max_alt"] = self.max_alt
+        d["obstacles"] = [o.to_dict() for o in self.obstacles]
+        return d
+
+    def replace(self, **changes: Any) -> "Scenario":
+        """A copy with some fields changed (validated again)."""
+        fields = dict(start=self.start, target=self.target, obstacles=self.obstacles,
+                      clearance=self.clearance, min_alt=self.min_alt, max_alt=self.max_alt,
+                      name=self.name, origin=self.origin)
+        fields.update(changes)
+        return Scenario(**fields)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _strictly_inside(p: np.ndarray, o: Obstacle) -> bool:
+    """With zero clearance a point on a face is allowed; only the open interior is forbidden."""
+    if not (o.base < p[2] < o.top):
+        return False
+    return bool(shapely.contains_xy(o.polygon, p[0], p[1])) and \
+        o.polygon.exterior.distance(shapely.Point(p[0], p[1])) > 0.0
+
+
+# -- GeoJSON ----------------------------------------------------------------------------------
+
+def _feature_height_props(props: Mapping, fid: Any) -> tuple[Any, Any]:
+    if "top" in props:
+        top, base = props["top"], props.get("base", 0.0)
+    elif "height" in props:
+        top, base = props["height"], props.get("min_height", 0.0)
+    else:
+        raise ScenarioError(f"obstacle {fid}: missing property 'height' (or 'top')")
+
+    def num(v: Any) -> Any:  # OSM exports often carry heights as numeric strings
+        if isinstance(v, str):
+            try:
+                return float(v)
+            except ValueError:
+                return v  # rejected with its value by Obstacle
+        return v
+
+    return num(base), num(top)
+
+
+def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides: Any) -> Scenario:
+    """Build a scenario from a GeoJSON FeatureCollection ([lon, lat] positions, RFC 7946).
+
+    Polygon and MultiPolygon features are obstacles, with ``height``/``min_height`` or
+    ``top``/``base`` properties in metres (holes are ignored: a courtyard is not flyable).
+    Point features with property ``role`` = ``"start"`` or ``"target"`` give those points as
+    [lon, lat, alt above the origin]. Scenario fields (``name``, ``clearance``, ``min_alt``,
+    ``max_alt``, ``origin``) may be given in the collection's top-level ``properties`` member and
+    are overridden by keyword arguments. Positions are converted to ENU around ``origin``; without
+    one, around the mean of the obstacle vertices at altitude 0.
+    """
+    import pymap3d  # local import: only GeoJSON needs geodesy
+
+    if not isinstance(obj, Mapping) or obj.get("type") != "FeatureCollection":
+        raise ScenarioError("geojson: expected a FeatureCollection")
+    feats = obj.get("features")
+    if not isinstance(feats, list):
+        raise ScenarioError("geojson: 'features' must be a list")
+    props = dict(obj.get("properties") or {})
+    props.update({k: v for k, v in overrides.items() if v is not None})
+    if origin is None and props.get("origin") is not None:
+        origin = props["origin"] if isinstance(props["origin"], Origin) else \
+            Origin.from_dict(props["origin"])
+
+    rings: list[tuple[Any, list, Any, Any]] = []
+    points: dict[str, list] = {}
+    for i, f in enumerate(feats):
+        if not isinstance(f, Mapping) or not isinstance(f.get("geometry"), Mapping):
+            raise ScenarioError(f"geojson: feature {i} has no geometry")
+        fprops = f.get("properties") or {}
+        fid = fprops.get("id", f.get("id", i))
+        geom = f["geometry"]
+        gtype, coords = geom.get("type"), geom.get("coordinates")
+        if gtype == "Point":
+            role = fprops.get("role")
+            if role in ("start", "target"):
+                if not isinstance(coords, list) or len(coords) != 3:
+                    raise ScenarioError(f"geojson: {role} point needs [lon, lat, alt], got {coords!r}")
+                points[role] = coords
+            continue
+        if gtype == "Polygon":
+            parts = [coords]
+        elif gtype == "MultiPolygon":
+            parts = coords
+        else:
+            raise ScenarioError(f"obstacle {fid}: unsupported geometry type {gtype!r}")
+        base, top = _feature_height_props(fprops, fid)
+        if not isinstance(parts, list):
+            raise ScenarioError(f"obstacle {fid}: malformed coordinates")
+        for k, part in enumerate(parts):
+            if not isinstance(part, list) or not part or not isinstance(part[0], list):
+                raise ScenarioError(f"obstacle {fid}: malformed polygon coordinates")
+            pid = fid if len(parts) == 1 else f"{fid}-{k}"
+            rings.append((pid, part[0], base, top))
+
+    for role in ("start", "target"):
+        if role not in points and role not in props:
+            raise ScenarioError(f"geojson: missing {role} (a Point feature with role {role!r})")
+
+    def lonlat(ring: Any, fid: Any) -> np.ndarray:
+        try:
+            arr = np.asarray([[float(p[0]), float(p[1])] for p in ring], dtype=float)
+        except (TypeError, ValueError, IndexError):
+            raise ScenarioError(f"obstacle {fid}: positions must be [lon, lat]") from None
+        if not np.all(np.isfinite(arr)):
+            raise ScenarioError(f"obstacle {fid}: positions must be finite")
+        return arr
+
+    ll = [lonlat(r, fid) for fid, r, _, _ in rings]
+    if origin is None:
+        if not ll:
+            raise ScenarioError("geojson: no obstacles and no origin to place the frame")
+        allpts = np.concatenate(ll)
+        origin = Origin(lat_deg=float(allpts[:, 1].mean()), lon_deg=float(allpts[:, 0].mean()),
+                        alt_m=0.0)
+
+    def to_enu(lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+        e, n, _ = pymap3d.geodetic2enu(lat, lon, origin.alt_m, origin.lat_deg, origin.lon_deg,
+                                       origin.alt_m)
+        return np.column_stack([np.atleast_1d(e), np.atleast_1d(n)])
+
+    obstacles = []
+    for (fid, _, base, top), arr in zip(rings, ll):
+        obstacles.append(Obstacle(id=fid, footprint=to_enu(arr[:, 0], arr[:, 1]), base=base, top=top))
+
+    def endpoint(role: str) -> Any:
+        if role in points:
+            lon, lat, alt = points[role]
+            en = to_enu(np.array([float(lon)]), np.array([float(lat)]))[0]
+            return [float(en[0]), float(en[1]), alt]
+        return props[role]
+
+    return Scenario(
+        name=props.get("name", "geojson"),
+        origin=origin,
+        start=endpoint("start"),
+        target=endpoint("target"),
+        clearance=props.get("clearance", DEFAULT_CLEARANCE),
+        min_alt=props.get("min_alt", DEFAULT_MIN_ALT),
+        max_alt=props.get("max_alt"),
+        obstacles=tuple(obstacles),
+    )
