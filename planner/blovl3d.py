@@ -1,0 +1,175 @@
+"""The planners: the paper's 2D BLOVL, BLOVL3D (Algorithm 3), and an exact 2D baseline.
+
+- ``blovl2d``: the paper's 2D planner. Horizontal: every obstacle is a wall of unlimited height,
+  the path is BLOVL among the inflated footprints, and the altitude changes linearly with the
+  distance flown from the start's to the target's.
+- ``blovl3d``: Algorithm 3. From the current point, BasePlane towards the target; in the plane
+  rotated about the base line by each angle of the angle vector, BLOVL among the cross-sections;
+  keep the shortest of those paths, advance to its second waypoint, repeat until at the target.
+- ``vg2d``: the exact shortest path of the 2D problem (the visibility graph among all
+  footprints), with the same altitude profile as blovl2d: a baseline to compare BLOVL with.
+
+Each returns (waypoints (N, 3), stats). Every leg they produce avoids the inflated obstacles by
+construction; :func:`planner.plan` still verifies the whole path independently.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from .config import PlannerConfig
+from .errors import NoPathError
+from .frames import PlaneFrame, base_plane, ground_frame, rotate3d
+from .result import path_length
+from .scenario import Scenario
+from .sections import Prisms, cross_sections
+from .visibility import PlaneWorld
+
+__all__ = ["plan_blovl2d", "plan_vg2d", "plan_blovl3d"]
+
+
+def _linear_altitude(path2: np.ndarray, z0: float, z1: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(path2, axis=0), axis=1)
+    s = np.r_[0.0, np.cumsum(seg)]
+    total = s[-1]
+    frac = s / total if total > 0 else np.linspace(0.0, 1.0, len(path2))
+    return z0 + (z1 - z0) * frac
+
+
+def _walls_world(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> PlaneWorld:
+    start, target = scenario.start[:2], scenario.target[:2]
+    if len(prisms):
+        pts = shapely.points(np.stack([start, target]))
+        for label, p in (("start", pts[0]), ("target", pts[1])):
+            inside = np.nonzero(shapely.contains(prisms.polygons, p))[0]
+            if len(inside):
+                raise NoPathError(
+                    f"{config.planner} treats every obstacle as a wall, and the {label} lies "
+                    f"over obstacle {prisms.ids[inside[0]]} (inflated footprint); use blovl3d")
+    return PlaneWorld(prisms.polygons, extension=config.extension)
+
+
+def _two_d(scenario: Scenario, prisms: Prisms, config: PlannerConfig, exact: bool
+           ) -> tuple[np.ndarray, dict]:
+    world = _walls_world(scenario, prisms, config)
+    s2, t2 = scenario.start[:2].copy(), scenario.target[:2].copy()
+    if exact:
+        path2 = world.exact(s2, t2)
+    else:
+        path2 = world.blovl(s2, t2, max_iterations=config.max_iterations,
+                            max_core_calls=config.max_core_calls)
+    z = _linear_altitude(path2, float(scenario.start[2]), float(scenario.target[2]))
+    w = np.column_stack([path2, z])
+    w[0] = scenario.start
+    w[-1] = scenario.target
+    frame = ground_frame()
+    stats = {"iterations": len(path2) - 1, "planes_tried": 1, "core_calls": world.core_calls,
+             "planes": [_plane_stats(frame, path2, 0.0)]}
+    return w, stats
+
+
+def plan_blovl2d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> tuple[np.ndarray, dict]:
+    """The paper's 2D BLOVL with obstacles as walls and a linear altitude profile."""
+    return _two_d(scenario, prisms, config, exact=False)
+
+
+def plan_vg2d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> tuple[np.ndarray, dict]:
+    """The exact 2D shortest path among all footprints (walls), linear altitude profile."""
+    return _two_d(scenario, prisms, config, exact=True)
+
+
+def _plane_stats(frame: PlaneFrame, path2: np.ndarray, angle: float) -> dict:
+    pad = 0.1 * max(1.0, float(np.ptp(path2[:, 1])))
+    return {"origin": frame.origin.tolist(), "axis_u": frame.axis_u.tolist(),
+            "axis_v": frame.axis_v.tolist(), "angle_deg": angle,
+            "extent_m": [float(path2[:, 0].min() - pad), float(path2[:, 0].max() + pad),
+                         float(path2[:, 1].min() - pad), float(path2[:, 1].max() + pad)]}
+
+
+def _altitude_filter(frame: PlaneFrame, scenario: Scenario):
+    lo = scenario.min_alt - 1e-9
+    hi = math.inf if scenario.max_alt is None else scenario.max_alt + 1e-9
+
+    def ok(uv: np.ndarray) -> np.ndarray:
+        z = frame.altitude(uv)
+        return (z >= lo) & (z <= hi)
+
+    return ok
+
+
+@dataclass
+class _Candidate:
+    angle: float
+    frame: PlaneFrame
+    path2: np.ndarray
+    length: float
+
+
+def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> tuple[np.ndarray, dict]:
+    """Algorithm 3 (BLOVL3D) with the paper's receding horizon over rotated planes.
+
+    Guard: if the loop revisits a waypoint or reaches ``max_iterations``, the rest of the current
+    best plane path (itself free of obstacles) is followed to the target and
+    ``stats["guard"]`` says so.
+    """
+    target = scenario.target
+    p = scenario.start
+    ps = [p]
+    planes_tried = 0
+    core_calls = 0
+    failures: list[str] = []
+    chosen_planes: list[dict] = []
+    guard = None
+    for k in range(config.max_iterations):
+        if np.array_equal(p, target):
+            break
+        base = base_plane(p, target)
+        length_to_target = float(np.linalg.norm(target - p))
+        s2 = np.zeros(2)
+        t2 = np.array([0.0, length_to_target])
+        best: _Candidate | None = None
+        for angle in config.angles_deg:
+            frame = rotate3d(base, angle)
+            sections = cross_sections(prisms, frame)
+            world = PlaneWorld(sections.polygons, node_ok=_altitude_filter(frame, scenario),
+                               extension=config.extension)
+            planes_tried += 1
+            try:
+                path2 = world.blovl(s2, t2, max_iterations=config.max_iterations,
+                                    max_core_calls=config.max_core_calls)
+            except NoPathError as exc:
+                failures.append(f"{angle:g} deg: {exc}")
+                continue
+            finally:
+                core_calls += world.core_calls
+            length = path_length(path2)
+            if best is None or length < best.length - 1e-9:
+                best = _Candidate(angle=angle, frame=frame, path2=path2, length=length)
+        if best is None:
+            where = "the start" if k == 0 else f"waypoint {k} {np.round(p, 2).tolist()}"
+            raise NoPathError(f"blovl3d: no plane through {where} towards the target has a path "
+                              f"({'; '.join(failures[-len(config.angles_deg):])})")
+        chosen_planes.append(_plane_stats(best.frame, best.path2, best.angle))
+        w3 = best.frame.to_global(best.path2)
+        w3[0] = p
+        w3[-1] = target
+        nxt = w3[1]
+        revisit = any(np.allclose(nxt, q, atol=1e-6, rtol=0) for q in ps)
+        if revisit or k == config.max_iterations - 1:
+            guard = ("revisited a waypoint" if revisit else
+                     f"{config.max_iterations} iterations") + \
+                "; followed the best plane's path to the target"
+            ps.extend(w3[1:])
+            break
+        ps.append(nxt)
+        p = nxt
+    stats = {"iterations": len(chosen_planes), "planes_tried": planes_tried,
+             "core_calls": core_calls, "failed_planes": len(failures),
+             "planes": chosen_planes}
+    if guard:
+        stats["guard"] = guard
+    return np.array(ps), stats

@@ -1,0 +1,281 @@
+"""Obstacle inflation and the cross-sections of prisms with a plane.
+
+"Project the obstacles on the plane" (Algorithms 4 and 5) is read here as the *cross-section*: for
+a path that lies in the plane, the only part of a prism that can be hit is the prism's intersection
+with that plane. A path that avoids every cross-section in the plane therefore avoids every prism
+in 3D (a projection along the normal would instead forbid flying above or below an obstacle).
+
+The cross-section of the prism ``F x [base, top]`` with a non-vertical plane is the part of the
+footprint F where the plane's height lies in [base, top], mapped into the plane's coordinates: the
+footprint clipped to a strip of the ground, then an affine map. A vertical plane cuts each prism in
+rectangles over the chords of F along the plane's ground trace. All prisms are handled at once:
+the heights at every vertex in one numpy expression, convex footprints clipped by a vectorised
+two-line Sutherland-Hodgman pass, non-convex ones by shapely.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import shapely
+
+from .frames import PlaneFrame
+from .scenario import Obstacle
+
+__all__ = ["Prisms", "inflate", "cross_sections", "Sections"]
+
+#: |normal_z| below this: the plane is treated as vertical.
+_VERTICAL_EPS = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Prisms:
+    """Obstacles (already inflated) in array form.
+
+    ``rings[i]`` is the (K_i, 2) counter-clockwise footprint of prism i; ``polygons`` the same as
+    shapely polygons; ``verts``/``offsets`` all rings concatenated (ring i is
+    ``verts[offsets[i]:offsets[i + 1]]``).
+    """
+
+    ids: tuple
+    rings: tuple[np.ndarray, ...]
+    polygons: np.ndarray
+    base: np.ndarray
+    top: np.ndarray
+    convex: np.ndarray
+    verts: np.ndarray
+    offsets: np.ndarray
+    bounds: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.rings)
+
+    @classmethod
+    def from_rings(cls, ids: Sequence, rings: Sequence[np.ndarray], base: Sequence[float],
+                   top: Sequence[float]) -> "Prisms":
+        rings = tuple(np.ascontiguousarray(r, dtype=float) for r in rings)
+        counts = np.array([len(r) for r in rings], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        verts = np.concatenate(rings) if rings else np.zeros((0, 2))
+        polys = np.array([shapely.Polygon(r) for r in rings], dtype=object)
+        convex = np.array([_is_convex(r) for r in rings], dtype=bool)
+        bounds = shapely.bounds(polys) if len(polys) else np.zeros((0, 4))
+        return cls(ids=tuple(ids), rings=rings, polygons=polys,
+                   base=np.asarray(base, dtype=float), top=np.asarray(top, dtype=float),
+                   convex=convex, verts=verts, offsets=offsets, bounds=bounds)
+
+
+def _is_convex(ring: np.ndarray) -> bool:
+    nxt = np.roll(ring, -1, axis=0)
+    nn = np.roll(ring, -2, axis=0)
+    cr = (nxt[:, 0] - ring[:, 0]) * (nn[:, 1] - nxt[:, 1]) - \
+        (nxt[:, 1] - ring[:, 1]) * (nn[:, 0] - nxt[:, 0])
+    return bool(np.all(cr >= -1e-12 * (1.0 + np.abs(ring).max() ** 2)))
+
+
+def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
+    """Inflate obstacles by ``distance`` metres: the footprint offset outward, the top raised and
+    the base lowered by it.
+
+    The footprint offset uses mitred corners (mitre limit 2: sharper corners are bevelled at twice
+    the distance), which contains the true offset region (the Minkowski sum with a disc) with few
+    vertices, so the inflated prism contains every point closer than ``distance`` to the obstacle.
+    Holes the offset may close off (a narrow courtyard) are filled: they cannot be flown into.
+    """
+    d = float(distance)
+    rings = []
+    for o in obstacles:
+        if d > 0.0:
+            grown = o.polygon.buffer(d, join_style="mitre", mitre_limit=2.0)
+            ext = shapely.Polygon(grown.exterior)
+            ext = shapely.orient_polygons(ext) if hasattr(shapely, "orient_polygons") else \
+                shapely.geometry.polygon.orient(ext, 1.0)
+            ring = np.asarray(ext.exterior.coords, dtype=float)[:-1]
+        else:
+            ring = np.asarray(o.footprint, dtype=float)
+        rings.append(ring)
+    return Prisms.from_rings([o.id for o in obstacles], rings,
+                             [o.base - d for o in obstacles], [o.top + d for o in obstacles])
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Sections:
+    """Cross-sections in one plane: ``polygons[j]`` (shapely, plane coordinates (u, v)) is a
+    section of prism ``source[j]``."""
+
+    polygons: np.ndarray
+    source: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.polygons)
+
+
+def _clip_convex_strip(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Clip convex polygons (n, K, 2) to the strips lo <= y <= hi, all at once.
+
+    Returns the candidate vertices (n, 3K, 2) and a mask (n, 3K): per edge, its start vertex if it
+    lies in the strip, then its crossings with the two lines in order along the edge.
+    """
+    y = v[..., 1]
+    vn = np.roll(v, -1, axis=1)
+    yn = np.roll(y, -1, axis=1)
+    lo_ = lo[:, None]
+    hi_ = hi[:, None]
+    inside = (y >= lo_) & (y <= hi_)
+    dy = yn - y
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_lo = (lo_ - y) / dy
+        t_hi = (hi_ - y) / dy
+    c_lo = (y - lo_) * (yn - lo_) < 0
+    c_hi = (y - hi_) * (yn - hi_) < 0
+    t_lo = np.where(c_lo, t_lo, np.inf)
+    t_hi = np.where(c_hi, t_hi, np.inf)
+    t1 = np.minimum(t_lo, t_hi)
+    t2 = np.maximum(t_lo, t_hi)
+    m1 = np.isfinite(t1)
+    m2 = np.isfinite(t2)
+    d = vn - v
+    p1 = v + np.where(m1, t1, 0.0)[..., None] * d
+    p2 = v + np.where(m2, t2, 0.0)[..., None] * d
+    n, k = y.shape
+    cand = np.stack([v, p1, p2], axis=2).reshape(n, 3 * k, 2)
+    mask = np.stack([inside, m1, m2], axis=2).reshape(n, 3 * k)
+    return cand, mask
+
+
+def _polygons_from_rows(cand: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Shapely polygons from masked candidate rows; rows with fewer than 3 vertices are dropped."""
+    counts = mask.sum(axis=1)
+    keep = np.nonzero(counts >= 3)[0]
+    if len(keep) == 0:
+        return np.zeros(0, dtype=object), keep
+    coords = cand[keep][mask[keep]]
+    idx = np.repeat(np.arange(len(keep)), counts[keep])
+    # close each ring: shapely.linearrings closes rings given with indices
+    rings = shapely.linearrings(coords, indices=idx)
+    polys = shapely.polygons(rings)
+    return polys, keep
+
+
+def cross_sections(prisms: Prisms, frame: PlaneFrame, *, min_area: float = 1e-9) -> Sections:
+    """The cross-sections of all prisms with the plane of ``frame``, in plane coordinates."""
+    if len(prisms) == 0:
+        return Sections(polygons=np.zeros(0, dtype=object), source=np.zeros(0, dtype=np.int64))
+    nrm = frame.normal
+    o = frame.origin
+    if abs(nrm[2]) < _VERTICAL_EPS:
+        polys, src = _vertical_sections(prisms, frame)
+    else:
+        polys, src = _oblique_sections(prisms, frame)
+    if len(polys):
+        area = shapely.area(polys)
+        ok = area > min_area
+        polys, src = polys[ok], src[ok]
+    del o
+    return Sections(polygons=polys, source=src.astype(np.int64))
+
+
+def _ground_to_plane_matrix(frame: PlaneFrame, g: np.ndarray) -> np.ndarray:
+    au, av = frame.axis_u, frame.axis_v
+    m = np.empty((2, 2))
+    m[:, 0] = au[:2] + au[2] * g
+    m[:, 1] = av[:2] + av[2] * g
+    return m
+
+
+def _oblique_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, np.ndarray]:
+    nrm = frame.normal
+    o = frame.origin
+    oxy = o[:2]
+    g = -nrm[:2] / nrm[2]  # the plane's height over the ground: z = o_z + g . (xy - o_xy)
+    zv = o[2] + (prisms.verts - oxy) @ g
+    starts = prisms.offsets[:-1]
+    zmin = np.minimum.reduceat(zv, starts)
+    zmax = np.maximum.reduceat(zv, starts)
+    hit = (zmax > prisms.base) & (zmin < prisms.top)
+    full = hit & (zmin >= prisms.base) & (zmax <= prisms.top)
+    partial = hit & ~full
+    m = _ground_to_plane_matrix(frame, g)
+
+    def to_plane(c: np.ndarray) -> np.ndarray:
+        return (c - oxy) @ m
+
+    out_polys: list[np.ndarray] = []
+    out_src: list[np.ndarray] = []
+    idx_full = np.nonzero(full)[0]
+    if len(idx_full):
+        out_polys.append(shapely.transform(prisms.polygons[idx_full], to_plane))
+        out_src.append(idx_full)
+    idx_part = np.nonzero(partial)[0]
+    if len(idx_part):
+        gn = float(np.hypot(g[0], g[1]))
+        gh = g / gn
+        rot = np.array([[-gh[1], gh[0]], [gh[0], gh[1]]]).T  # (q, r): r along the gradient
+        lo = (prisms.base[idx_part] - o[2]) / gn
+        hi = (prisms.top[idx_part] - o[2]) / gn
+        conv = prisms.convex[idx_part]
+        # convex footprints, grouped by vertex count, clipped in numpy
+        for k in np.unique(prisms.offsets[idx_part + 1] - prisms.offsets[idx_part])[::-1]:
+            sel = np.nonzero(conv & ((prisms.offsets[idx_part + 1] - prisms.offsets[idx_part]) == k))[0]
+            if len(sel) == 0:
+                continue
+            ii = idx_part[sel]
+            rows = np.stack([prisms.rings[i] for i in ii])  # (n, k, 2) ground
+            qr = (rows - oxy) @ rot
+            cand, mask = _clip_convex_strip(qr, lo[sel], hi[sel])
+            cand = (cand @ rot.T) + oxy  # back to ground
+            cand = to_plane(cand)
+            polys, keep = _polygons_from_rows(cand, mask)
+            out_polys.append(polys)
+            out_src.append(ii[keep])
+        sel = np.nonzero(~conv)[0]
+        if len(sel):
+            ii = idx_part[sel]
+            qr_polys = shapely.transform(prisms.polygons[ii], lambda c: (c - oxy) @ rot)
+            big = 1e7
+            boxes = shapely.box(-big, lo[sel], big, hi[sel])
+            clipped = shapely.intersection(qr_polys, boxes)
+            clipped = shapely.transform(clipped, lambda c: to_plane(c @ rot.T + oxy))
+            parts, pidx = shapely.get_parts(clipped, return_index=True)
+            poly_mask = shapely.get_type_id(parts) == 3
+            out_polys.append(parts[poly_mask])
+            out_src.append(ii[pidx[poly_mask]])
+    if not out_polys:
+        return np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
+    return np.concatenate(out_polys), np.concatenate(out_src)
+
+
+def _vertical_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, np.ndarray]:
+    o = frame.origin
+    oxy = o[:2]
+    h = np.cross(frame.normal, [0.0, 0.0, 1.0])[:2]
+    h = h / np.linalg.norm(h)
+    corners = prisms.bounds.reshape(-1, 2)
+    reach = float(np.max(np.abs(corners - oxy).sum(axis=1))) + 1.0
+    trace = shapely.LineString([oxy - reach * h, oxy + reach * h])
+    cand = np.nonzero(shapely.intersects(trace, prisms.polygons))[0]
+    if len(cand) == 0:
+        return np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
+    chords = shapely.intersection(trace, prisms.polygons[cand])
+    parts, pidx = shapely.get_parts(chords, return_index=True)
+    is_line = shapely.get_type_id(parts) == 1
+    parts, pidx = parts[is_line], pidx[is_line]
+    polys = []
+    src = []
+    basis = frame.basis
+    for part, k in zip(parts, pidx):
+        c = np.asarray(part.coords)
+        w = (c - oxy) @ h
+        w0, w1 = float(w.min()), float(w.max())
+        if w1 - w0 <= 0.0:
+            continue
+        i = cand[k]
+        b, t = prisms.base[i], prisms.top[i]
+        pts3 = np.array([[*(oxy + w0 * h), b], [*(oxy + w1 * h), b],
+                         [*(oxy + w1 * h), t], [*(oxy + w0 * h), t]])
+        uv = (pts3 - o) @ basis.T
+        polys.append(shapely.Polygon(uv))
+        src.append(i)
+    return np.array(polys, dtype=object), np.array(src, dtype=np.int64)
