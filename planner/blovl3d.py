@@ -27,7 +27,7 @@ from .frames import PlaneFrame, base_plane, ground_frame, rotate3d
 from .result import path_length
 from .scenario import Scenario
 from .sections import Prisms, cross_sections
-from .visibility import PlaneWorld
+from .visibility import PlaneWorld, Pruned
 
 __all__ = ["plan_blovl2d", "plan_vg2d", "plan_blovl3d"]
 
@@ -121,6 +121,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
     ps = [p]
     planes_tried = 0
     core_calls = 0
+    pruned = 0
     failures: list[str] = []
     chosen_planes: list[dict] = []
     guard = None
@@ -132,6 +133,9 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
         s2 = np.zeros(2)
         t2 = np.array([0.0, length_to_target])
         best: _Candidate | None = None
+        # Core's first path in each plane is a lower bound of BLOVL's path there; trying the
+        # planes from the lowest bound up lets most of them stop early (same result).
+        trials = []
         for angle in config.angles_deg:
             frame = rotate3d(base, angle)
             sections = cross_sections(prisms, frame)
@@ -139,8 +143,23 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
                                extension=config.extension)
             planes_tried += 1
             try:
+                lower = path_length(world.core(s2, t2))
+            except NoPathError as exc:
+                failures.append(f"{angle:g} deg: {exc}")
+                core_calls += world.core_calls
+                continue
+            trials.append((lower, angle, frame, world))
+        trials.sort(key=lambda x: x[0])
+        for lower, angle, frame, world in trials:
+            try:
+                if best is not None and lower >= best.length - 1e-9:
+                    raise Pruned(0.0)
                 path2 = world.blovl(s2, t2, max_iterations=config.max_iterations,
-                                    max_core_calls=config.max_core_calls)
+                                    max_core_calls=config.max_core_calls,
+                                    bound=np.inf if best is None else best.length - 1e-9)
+            except Pruned:
+                pruned += 1
+                continue
             except NoPathError as exc:
                 failures.append(f"{angle:g} deg: {exc}")
                 continue
@@ -150,6 +169,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
             if best is None or length < best.length - 1e-9:
                 best = _Candidate(angle=angle, frame=frame, path2=path2, length=length)
         if best is None:
+            # every plane failed (a pruned plane needs a best one, so none was pruned)
             where = "the start" if k == 0 else f"waypoint {k} {np.round(p, 2).tolist()}"
             raise NoPathError(f"blovl3d: no plane through {where} towards the target has a path "
                               f"({'; '.join(failures[-len(config.angles_deg):])})")
@@ -169,6 +189,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
         p = nxt
     stats = {"iterations": len(chosen_planes), "planes_tried": planes_tried,
              "core_calls": core_calls, "failed_planes": len(failures),
+             "pruned_planes": pruned,
              "planes": chosen_planes}
     if guard:
         stats["guard"] = guard

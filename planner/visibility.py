@@ -27,7 +27,7 @@ from typing import Callable, Sequence
 import numpy as np
 import shapely
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra, floyd_warshall
 
 from .errors import NoPathError
 
@@ -53,6 +53,8 @@ class RingSet:
 
     ``verts`` (n, 2); ``nxt``/``prv`` the neighbouring vertex on the same ring; ``owner`` the
     polygon of each vertex; ``convex`` whether the obstacle is convex there (a candidate bend).
+    Edge k runs from vertex k to ``nxt[k]``: ``eo`` is its unit direction, ``elen`` its length;
+    ``ei`` is the unit direction from vertex k to ``prv[k]``.
     """
 
     verts: np.ndarray
@@ -61,6 +63,10 @@ class RingSet:
     owner: np.ndarray
     convex: np.ndarray
     polygons: np.ndarray
+    eo: np.ndarray
+    ei: np.ndarray
+    elen: np.ndarray
+    ebox: np.ndarray
     _tree: list = field(default_factory=list, repr=False)
 
     @classmethod
@@ -68,8 +74,9 @@ class RingSet:
         polys = np.asarray(polygons, dtype=object)
         if len(polys) == 0:
             z = np.zeros(0, dtype=np.int64)
-            return cls(verts=np.zeros((0, 2)), nxt=z, prv=z, owner=z,
-                       convex=np.zeros(0, dtype=bool), polygons=polys)
+            e2 = np.zeros((0, 2))
+            return cls(verts=e2, nxt=z, prv=z, owner=z, convex=np.zeros(0, dtype=bool),
+                       polygons=polys, eo=e2, ei=e2, elen=np.zeros(0), ebox=np.zeros((0, 4)))
         polys = _orient(shapely.polygons(shapely.get_exterior_ring(polys)))
         coords, ring_idx = shapely.get_coordinates(shapely.get_exterior_ring(polys),
                                                    return_index=True)
@@ -90,12 +97,18 @@ class RingSet:
         nxt = np.where(idx == lastv, first, idx + 1)
         prv = np.where(idx == first, lastv, idx - 1)
         eo = coords[nxt] - coords
+        elen = np.hypot(eo[:, 0], eo[:, 1])
+        eo = eo / elen[:, None]
         ei = coords[prv] - coords
-        cr = eo[:, 0] * ei[:, 1] - eo[:, 1] * ei[:, 0]
-        norm = np.linalg.norm(eo, axis=1) * np.linalg.norm(ei, axis=1)
-        convex = cr > TOL_SIN * norm
+        ei = ei / np.hypot(ei[:, 0], ei[:, 1])[:, None]
+        convex = _cross(eo, ei) > TOL_SIN
+        e1 = coords[nxt]
+        ebox = np.column_stack([np.minimum(coords[:, 0], e1[:, 0]) - TOL_M,
+                                np.minimum(coords[:, 1], e1[:, 1]) - TOL_M,
+                                np.maximum(coords[:, 0], e1[:, 0]) + TOL_M,
+                                np.maximum(coords[:, 1], e1[:, 1]) + TOL_M])
         return cls(verts=coords, nxt=nxt, prv=prv, owner=ring_idx.astype(np.int64),
-                   convex=convex, polygons=polys)
+                   convex=convex, polygons=polys, eo=eo, ei=ei, elen=elen, ebox=ebox)
 
     def __len__(self) -> int:
         return len(self.verts)
@@ -113,23 +126,20 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _enters(rs: RingSet, v: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Whether direction ``d`` from vertex ``v`` points strictly into its obstacle's interior."""
-    c = rs.verts[v]
-    eo = rs.verts[rs.nxt[v]] - c
-    ei = rs.verts[rs.prv[v]] - c
-    ln = np.linalg.norm(d, axis=-1)
+    ln = np.hypot(d[:, 0], d[:, 1])
     ln = np.where(ln == 0.0, np.inf, ln)  # a zero-length segment enters nothing
-    s1 = _cross(eo, d) / (np.linalg.norm(eo, axis=-1) * ln)
-    s2 = _cross(d, ei) / (np.linalg.norm(ei, axis=-1) * ln)
-    s3 = _cross(ei, d) / (np.linalg.norm(ei, axis=-1) * ln)
-    s4 = _cross(d, eo) / (np.linalg.norm(eo, axis=-1) * ln)
-    conv = rs.convex[v]
+    eo = rs.eo[v]
+    ei = rs.ei[v]
+    s1 = _cross(eo, d) / ln  # sine of the angle from eo to d
+    s2 = _cross(d, ei) / ln  # sine of the angle from d to ei
     inside_convex = (s1 > TOL_SIN) & (s2 > TOL_SIN)
-    inside_reflex = ~((s3 >= -TOL_SIN) & (s4 >= -TOL_SIN))
-    return np.where(conv, inside_convex, inside_reflex)
+    # at a reflex vertex the exterior is the cone from ei to eo (less than 180 degrees)
+    inside_reflex = (s2 > TOL_SIN) | (s1 > TOL_SIN)
+    return np.where(rs.convex[v], inside_convex, inside_reflex)
 
 
 def _candidate_pairs(rs: RingSet, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(segment, edge) pairs whose bounding boxes overlap (edge k runs from vertex k)."""
+    """(segment, edge) pairs whose bounding boxes overlap."""
     m, n = len(a), len(rs)
     if m == 0 or n == 0:
         z = np.zeros(0, dtype=np.int64)
@@ -138,17 +148,11 @@ def _candidate_pairs(rs: RingSet, a: np.ndarray, b: np.ndarray) -> tuple[np.ndar
         lines = shapely.linestrings(np.stack([a, b], axis=1))
         seg, edge = rs.edge_tree().query(lines)
         return seg.astype(np.int64), edge.astype(np.int64)
-    e0 = rs.verts
-    e1 = rs.verts[rs.nxt]
-    exmin = np.minimum(e0[:, 0], e1[:, 0]) - TOL_M
-    exmax = np.maximum(e0[:, 0], e1[:, 0]) + TOL_M
-    eymin = np.minimum(e0[:, 1], e1[:, 1]) - TOL_M
-    eymax = np.maximum(e0[:, 1], e1[:, 1]) + TOL_M
-    sxmin = np.minimum(a[:, 0], b[:, 0])[:, None]
-    sxmax = np.maximum(a[:, 0], b[:, 0])[:, None]
-    symin = np.minimum(a[:, 1], b[:, 1])[:, None]
-    symax = np.maximum(a[:, 1], b[:, 1])[:, None]
-    ov = (sxmin <= exmax) & (sxmax >= exmin) & (symin <= eymax) & (symax >= eymin)
+    eb = rs.ebox
+    ov = (np.minimum(a[:, 0], b[:, 0])[:, None] <= eb[:, 2])
+    ov &= (np.maximum(a[:, 0], b[:, 0])[:, None] >= eb[:, 0])
+    ov &= (np.minimum(a[:, 1], b[:, 1])[:, None] <= eb[:, 3])
+    ov &= (np.maximum(a[:, 1], b[:, 1])[:, None] >= eb[:, 1])
     seg, edge = np.nonzero(ov)
     return seg, edge
 
@@ -161,31 +165,28 @@ def _blocking(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | None,
     seg, edge = _candidate_pairs(rs, a, b)
     out_s = []
     out_v = []
+    dall = b - a
+    lall = np.hypot(dall[:, 0], dall[:, 1])
+    lall = np.where(lall == 0.0, 1.0, lall)
     if len(seg):
-        pa, pb = a[seg], b[seg]
-        e0 = rs.verts[edge]
-        e1 = rs.verts[rs.nxt[edge]]
-        d = pb - pa
-        ld = np.linalg.norm(d, axis=1)
-        ld = np.where(ld == 0.0, 1.0, ld)
-        e = e1 - e0
-        le = np.linalg.norm(e, axis=1)
-        le = np.where(le == 0.0, 1.0, le)
-        o1 = _cross(d, e0 - pa) / ld
-        o2 = _cross(d, e1 - pa) / ld
-        o3 = _cross(e, pa - e0) / le
-        o4 = _cross(e, pb - e0) / le
-        proper = (((o1 > TOL_M) & (o2 < -TOL_M)) | ((o1 < -TOL_M) & (o2 > TOL_M))) & \
-                 (((o3 > TOL_M) & (o4 < -TOL_M)) | ((o3 < -TOL_M) & (o4 > TOL_M)))
-        t = np.einsum("ij,ij->i", e0 - pa, d) / (ld * ld)
+        d = dall[seg]
+        ld = lall[seg]
+        r0 = rs.verts[edge] - a[seg]  # from the segment's start to the edge's start
+        eu = rs.eo[edge]
+        dxe = _cross(d, eu)
+        o1 = _cross(d, r0) / ld  # signed distances of the edge's ends from the segment's line
+        o2 = o1 + dxe * rs.elen[edge] / ld
+        o3 = -_cross(eu, r0)  # signed distances of the segment's ends from the edge's line
+        o4 = o3 - dxe
+        hit = (((o1 > TOL_M) & (o2 < -TOL_M)) | ((o1 < -TOL_M) & (o2 > TOL_M))) & \
+              (((o3 > TOL_M) & (o4 < -TOL_M)) | ((o3 < -TOL_M) & (o4 > TOL_M)))
+        t = (r0[:, 0] * d[:, 0] + r0[:, 1] * d[:, 1]) / (ld * ld)
         tol_t = TOL_M / ld
-        on = (np.abs(o1) <= TOL_M) & (t > tol_t) & (t < 1.0 - tol_t)
-        hit = proper.copy()
-        if np.any(on):
-            k = np.nonzero(on)[0]
-            dd = d[k]
-            ent = _enters(rs, edge[k], dd) | _enters(rs, edge[k], -dd)
-            hit[k[ent]] = True
+        on = np.nonzero((np.abs(o1) <= TOL_M) & (t > tol_t) & (t < 1.0 - tol_t) & ~hit)[0]
+        if len(on):
+            dd = d[on]
+            ent = _enters(rs, edge[on], dd) | _enters(rs, edge[on], -dd)
+            hit[on[ent]] = True
         out_s.append(seg[hit])
         out_v.append(edge[hit])
     for ends, sign in ((ia, 1.0), (ib, -1.0)):
@@ -194,7 +195,7 @@ def _blocking(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | None,
         ends = np.asarray(ends, dtype=np.int64)
         k = np.nonzero(ends >= 0)[0]
         if len(k):
-            ent = _enters(rs, ends[k], sign * (b[k] - a[k]))
+            ent = _enters(rs, ends[k], sign * dall[k])
             out_s.append(k[ent])
             out_v.append(ends[k][ent])
     if not out_s:
@@ -229,15 +230,20 @@ def _tangent_at(rs: RingSet, v: np.ndarray, other: np.ndarray) -> np.ndarray:
     return ~(((o1 > TOL_M) & (o2 < -TOL_M)) | ((o1 < -TOL_M) & (o2 > TOL_M)))
 
 
+#: Graphs with at most this many nodes get all-pairs shortest paths when built, so that each
+#: query is one numpy minimum; larger ones run Dijkstra per query.
+_ALL_PAIRS_MAX_NODES = 120
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class _Graph:
     """The reduced visibility graph among one set of obstacles, without start and target."""
 
     rings: RingSet
-    nodes: np.ndarray  # vertex indices of rs that are nodes
-    rows: np.ndarray
-    cols: np.ndarray
-    weights: np.ndarray
+    nodes: np.ndarray  # vertex indices of rings that are nodes
+    matrix: csr_matrix | None  # the edges, when there are no all-pairs distances
+    dist: np.ndarray | None  # all-pairs distances (k, k), or None
+    pred: np.ndarray | None
 
 
 def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
@@ -255,48 +261,67 @@ def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
     else:
         i = j = np.zeros(0, dtype=np.int64)
         w = np.zeros(0)
-    return _Graph(rings=rs, nodes=nodes, rows=i, cols=j, weights=w)
+    dist = pred = mat = None
+    if 0 < k <= _ALL_PAIRS_MAX_NODES:
+        dense = np.zeros((k, k))
+        dense[i, j] = w + 1e-12  # zeros mean "no edge" to csgraph
+        dist, pred = floyd_warshall(dense, directed=False, return_predecessors=True)
+    else:
+        mat = csr_matrix((w + 1e-12, (i, j)), shape=(k, k))
+    return _Graph(rings=rs, nodes=nodes, matrix=mat, dist=dist, pred=pred)
 
 
-def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray, s_vertex: int = -1) -> np.ndarray | None:
+def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray) -> np.ndarray | None:
     """Shortest path s -> t in graph ``g`` plus the edges of s and t; None if none exists."""
     rs = g.rings
     k = len(g.nodes)
     pts = rs.verts[g.nodes]
-    ends = np.stack([s, t])
-    # edges from s and t to the nodes (tangent at the node end), and s -> t
-    a = np.concatenate([np.repeat(ends, k, axis=0), s[None]])
-    bi = np.concatenate([np.tile(g.nodes, 2), [-1]])
-    b = np.concatenate([np.tile(pts, (2, 1)), t[None]])
-    src = np.concatenate([np.full(k, k), np.full(k, k + 1), [k]])
-    dst = np.concatenate([np.arange(k), np.arange(k), [k + 1]])
-    ok = np.ones(len(a), dtype=bool)
-    if k:
-        ok[:-1] = _tangent_at(rs, bi[:-1], a[:-1])
-    ia = np.full(len(a), -1, dtype=np.int64)
-    if s_vertex >= 0:
-        ia[src == k] = s_vertex
-    sel = np.nonzero(ok)[0]
-    free = ~segments_blocked(rs, a[sel], b[sel], ia[sel], bi[sel])
-    sel = sel[free]
-    w = np.linalg.norm(b[sel] - a[sel], axis=1)
-    rows = np.concatenate([g.rows, src[sel]])
-    cols = np.concatenate([g.cols, dst[sel]])
-    wts = np.concatenate([g.weights, w]) + 1e-12  # explicit zeros would vanish from the matrix
-    n = k + 2
-    mat = csr_matrix((wts, (rows, cols)), shape=(n, n))
-    dist, pred = dijkstra(mat, directed=False, indices=k, return_predecessors=True)
-    if not np.isfinite(dist[k + 1]):
+    # one batch: s -> t, s -> nodes, t -> nodes (each node end tangent to its obstacle)
+    si = np.nonzero(_tangent_at(rs, g.nodes, np.broadcast_to(s, pts.shape)))[0] if k else \
+        np.zeros(0, dtype=np.int64)
+    ti = np.nonzero(_tangent_at(rs, g.nodes, np.broadcast_to(t, pts.shape)))[0] if k else \
+        np.zeros(0, dtype=np.int64)
+    a = np.concatenate([s[None], np.broadcast_to(s, (len(si), 2)), np.broadcast_to(t, (len(ti), 2))])
+    b = np.concatenate([t[None], pts[si], pts[ti]])
+    ib = np.concatenate([[-1], g.nodes[si], g.nodes[ti]])
+    blocked = segments_blocked(rs, a, b, None, ib)
+    if not blocked[0]:
+        return np.stack([s, t])
+    ti = ti[~blocked[1 + len(si):]]
+    si = si[~blocked[1:1 + len(si)]]
+    if len(si) == 0 or len(ti) == 0:
         return None
-    path = [k + 1]
-    while path[-1] != k:
-        path.append(int(pred[path[-1]]))
-    path.reverse()
-    allpts = np.concatenate([pts, ends])
-    out = allpts[path]
-    out[0] = s
-    out[-1] = t
-    return out
+    ds = np.full(k, np.inf)
+    dt = np.full(k, np.inf)
+    ds[si] = np.hypot(*(pts[si] - s).T)
+    dt[ti] = np.hypot(*(pts[ti] - t).T)
+    if g.dist is not None:
+        tot = ds[si, None] + g.dist[np.ix_(si, ti)] + dt[None, ti]
+        flat = int(np.argmin(tot))
+        if not np.isfinite(tot.flat[flat]):
+            return None
+        i, j = si[flat // len(ti)], ti[flat % len(ti)]
+        chain = [j]
+        while chain[-1] != i:
+            chain.append(int(g.pred[i, chain[-1]]))
+        chain.reverse()
+    else:
+        # one Dijkstra from a virtual source joined to the nodes s sees
+        coo = g.matrix.tocoo()
+        rows = np.concatenate([coo.row, np.full(len(si), k)])
+        cols = np.concatenate([coo.col, si])
+        wts = np.concatenate([coo.data, ds[si] + 1e-12])
+        mat = csr_matrix((wts, (rows, cols)), shape=(k + 1, k + 1))
+        dist, pred = dijkstra(mat, directed=False, indices=k, return_predecessors=True)
+        tot = dist[ti] + dt[ti]
+        jj = int(np.argmin(tot))
+        if not np.isfinite(tot[jj]):
+            return None
+        chain = [int(ti[jj])]
+        while pred[chain[-1]] != k:
+            chain.append(int(pred[chain[-1]]))
+        chain.reverse()
+    return np.concatenate([s[None], pts[chain], t[None]])
 
 
 def shortest_path(polygons: Sequence, s: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -350,6 +375,15 @@ def _merge(polys: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
     return np.array(out, dtype=object)
 
 
+def _length(p: np.ndarray) -> float:
+    d = np.diff(p, axis=0)
+    return float(np.hypot(d[:, 0], d[:, 1]).sum())
+
+
+class Pruned(Exception):
+    """BLOVL stopped early: its path could not be shorter than the bound it was given."""
+
+
 class PlaneWorld:
     """The obstacles of one plane (cross-sections in plane coordinates) and the 2D searches on
     them: Core, BLOVL and the exact shortest path.
@@ -368,30 +402,49 @@ class PlaneWorld:
         self.sections = np.asarray(sections, dtype=object)
         self.extension = extension
         self.node_ok = node_ok
-        if extension == "touching":
-            self.blobs = _merge(self.sections)
-        else:
-            self.blobs = self.sections
-        self.rings = RingSet.from_polygons(self.blobs) if extension == "touching" else \
-            RingSet.from_polygons(self.sections)
+        self.atoms = RingSet.from_polygons(self.sections)
+        self._labels: np.ndarray | None = None
+        self._blobs: dict[int, np.ndarray] = {}
         self._graphs: dict[frozenset, _Graph] = {}
+        self._core_cache: dict[tuple[bytes, bytes], np.ndarray] = {}
         self.core_calls = 0
 
     # -- helpers ---------------------------------------------------------------------------
 
-    def crossed(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Indices of the obstacles (blobs, or sections for extension="none") that the segment
-        s -> t enters."""
-        seg, v = _blocking(self.rings, s[None], t[None], None, None)
-        return np.unique(self.rings.owner[v])
+    @property
+    def labels(self) -> np.ndarray:
+        """Group of each section under 'touches or overlaps, transitively'."""
+        if self._labels is None:
+            self._labels = _components(self.atoms.polygons)
+        return self._labels
+
+    def crossed(self, s: np.ndarray, t: np.ndarray) -> frozenset:
+        """O_BL for the base line s -> t: the groups (extension="touching") or the sections
+        (extension="none") it enters. A section is entered when its interior is; running along
+        the shared wall of two touching sections enters neither."""
+        _, v = _blocking(self.atoms, s[None], t[None], None, None)
+        hit = np.unique(self.atoms.owner[v])
+        if self.extension == "touching" and len(hit):
+            hit = np.unique(self.labels[hit])
+        return frozenset(int(h) for h in hit)
+
+    def _group_polygons(self, members: frozenset) -> np.ndarray:
+        if self.extension != "touching":
+            return _merge(self.atoms.polygons[sorted(members)])
+        out = []
+        for g in sorted(members):
+            blob = self._blobs.get(g)
+            if blob is None:
+                idx = np.nonzero(self.labels == g)[0]
+                blob = _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64))
+                self._blobs[g] = blob
+            out.append(blob)
+        return np.concatenate(out) if out else np.zeros(0, dtype=object)
 
     def _graph(self, members: frozenset) -> _Graph:
         g = self._graphs.get(members)
         if g is None:
-            polys = self.rings.polygons[sorted(members)]
-            if self.extension == "none":
-                polys = _merge(polys)
-            rs = RingSet.from_polygons(polys)
+            rs = RingSet.from_polygons(self._group_polygons(members))
             mask = rs.convex.copy()
             if self.node_ok is not None and len(rs):
                 mask &= self.node_ok(rs.verts)
@@ -406,54 +459,76 @@ class PlaneWorld:
 
         The path may cross obstacles outside O_BL; BLOVL deals with that.
         """
-        self.core_calls += 1
         s = np.asarray(s, dtype=float)
         t = np.asarray(t, dtype=float)
+        key = (s.tobytes(), t.tobytes())
+        cached = self._core_cache.get(key)
+        if cached is not None:
+            return cached
+        self.core_calls += 1
         hit = self.crossed(s, t)
-        if len(hit) == 0:
-            return np.stack([s, t])
-        g = self._graph(frozenset(int(h) for h in hit))
+        if not hit:
+            p = np.stack([s, t])
+            self._core_cache[key] = p
+            return p
+        g = self._graph(hit)
         p = _graph_path(g, s, t)
         if p is None:
             raise NoPathError(f"Core: no path from {tuple(np.round(s, 2))} to "
                               f"{tuple(np.round(t, 2))} around the {len(hit)} obstacle group(s) "
                               f"on the base line (target enclosed or start boxed in)")
+        self._core_cache[key] = p
         return p
 
     def blovl(self, s: np.ndarray, t: np.ndarray, *, max_iterations: int = 200,
-              max_core_calls: int = 200) -> np.ndarray:
+              max_core_calls: int = 200, bound: float = np.inf) -> np.ndarray:
         """Algorithm 2 (BLOVL): receding-horizon Core until each leg is unobstructed.
 
         Returns the waypoints (K, 2) from s to t; every leg is free of every obstacle of the
         plane, because a leg is only taken when Core finds nothing on it.
+
+        ``bound``: give up (raise :class:`Pruned`) as soon as the path so far plus a lower bound
+        of the rest (the straight distance, then Core's path to the target) reaches it; BLOVL3D
+        passes the best length found in another plane, so a plane that cannot win is not
+        finished. The result is the same as without a bound.
         """
         s = np.asarray(s, dtype=float)
         t = np.asarray(t, dtype=float)
         w = [s]
+        flown = 0.0
         for _ in range(max_iterations):
             wj = w[-1]
             if np.array_equal(wj, t):
                 return np.array(w)
+            if flown + float(np.hypot(*(t - wj))) >= bound:
+                raise Pruned(flown)
             u_target = t
-            for _call in range(max_core_calls):
+            for call in range(max_core_calls):
                 u = self.core(wj, u_target)
+                if call == 0 and flown + _length(u) >= bound:
+                    # Core's path avoids only some obstacles, so it is no longer than any path
+                    # in this plane: a lower bound on what BLOVL can still achieve
+                    raise Pruned(flown)
                 if len(u) == 2:  # m = 1: the leg wj -> u_target is unobstructed
                     break
                 u_target = u[1]
             else:
                 raise NoPathError(f"BLOVL: Core recursion from {tuple(np.round(wj, 2))} did not "
                                   f"settle after {max_core_calls} calls")
-            for prev in w:
-                if np.allclose(prev, u_target, atol=1e-9, rtol=0):
-                    raise NoPathError(f"BLOVL: revisits waypoint {tuple(np.round(prev, 2))}; "
-                                      f"it loops instead of reaching the target")
+            if np.any(np.all(np.abs(np.array(w) - u_target) <= 1e-9, axis=1)):
+                raise NoPathError(f"BLOVL: revisits waypoint {tuple(np.round(u_target, 2))}; "
+                                  f"it loops instead of reaching the target")
+            flown += float(np.hypot(*(u_target - wj)))
             w.append(np.asarray(u_target, dtype=float))
         raise NoPathError(f"BLOVL: target not reached after {max_iterations} waypoints")
 
     def exact(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
         """The exact shortest path among every obstacle of the plane."""
         self.core_calls += 1
-        g = self._graph(frozenset(range(len(self.rings.polygons))))
+        members = range(len(self.atoms.polygons))
+        if self.extension == "touching":
+            members = np.unique(self.labels) if len(self.atoms.polygons) else []
+        g = self._graph(frozenset(int(m) for m in members))
         p = _graph_path(g, np.asarray(s, dtype=float), np.asarray(t, dtype=float))
         if p is None:
             raise NoPathError("no path in the plane: the target is enclosed or the start is "
