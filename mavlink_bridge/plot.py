@@ -198,7 +198,7 @@ def _title(scenario: Scenario, plan: Plan | None, title: str | None, n_planes: i
     if plan is not None:
         text += f"; {plan.planner}: {len(plan.waypoints)} waypoints, {plan.length_m:.1f} m"
     if n_planes:
-        text += f", {n_planes} planes"
+        text += f", {n_planes} plane{'' if n_planes == 1 else 's'}"
     return text
 
 
