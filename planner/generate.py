@@ -19,7 +19,9 @@ walls2d   axis-aligned rectangles, sides 10..80 m            max_alt + clearance
 
 Sizes and tops are drawn uniformly in the ranges shown (``size_m`` and ``height_m`` change them).
 Every obstacle stands on the ground (``base`` 0). Obstacles may overlap. None comes closer than
-``clearance + endpoint_slack_m`` to the start or the target: such an obstacle is drawn again.
+``clearance + endpoint_slack_m`` to the start or the target, measured horizontally (so that
+the 2D planner, for which every obstacle is a wall, can plan them too): such an obstacle is drawn
+again.
 Coordinates are rounded to 1 cm, so that files are short and read well; the kinds' properties
 (rectangles, convexity) hold for the rounded vertices.
 
@@ -225,17 +227,19 @@ def _range(r: Any, what: str, *, positive: bool) -> tuple[float, float]:
 
 def _endpoint_distance(footprints: list[np.ndarray], tops: np.ndarray,
                        ends: np.ndarray) -> np.ndarray:
-    """(K, 2) distance from each ground-standing prism to each endpoint, metres."""
+    """(K, 2) horizontal distance from each footprint to each endpoint, metres.
+
+    Horizontal, not 3D: no obstacle stands under or over an endpoint, so that the 2D planner
+    (every obstacle a wall) can plan the same scenarios as BLOVL3D, as in the paper's Table 2.
+    """
+    del tops  # heights do not matter for a horizontal distance
     if not footprints:
         return np.zeros((0, len(ends)))
     sizes = np.array([len(f) for f in footprints])
     rings = shapely.linearrings(np.concatenate(footprints), indices=np.repeat(
         np.arange(len(footprints)), sizes))
     polys = shapely.polygons(rings)
-    dh = shapely.distance(polys[:, None], shapely.points(ends[:, :2])[None, :])
-    z = ends[None, :, 2]
-    dz = np.maximum(0.0, np.maximum(-z, z - tops[:, None]))
-    return np.hypot(dh, dz)
+    return shapely.distance(polys[:, None], shapely.points(ends[:, :2])[None, :])
 
 
 def _keep_endpoints_clear(draw, n: int, *, ends: np.ndarray,

@@ -157,9 +157,31 @@ def _candidate_pairs(rs: RingSet, a: np.ndarray, b: np.ndarray) -> tuple[np.ndar
     return seg, edge
 
 
+#: Segments per chunk, so that the (segment, edge) candidate arrays stay small (memory).
+_CHUNK_PAIRS = 400_000
+
+
 def _blocking(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | None,
               ib: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """The (segment, vertex) pairs by which segments a->b enter an obstacle."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    m = len(a)
+    step = max(1, _CHUNK_PAIRS // max(1, min(len(rs), 400)))
+    if m <= step:
+        return _blocking_chunk(rs, a, b, ia, ib)
+    out_s, out_v = [], []
+    for lo in range(0, m, step):
+        sl = slice(lo, lo + step)
+        s_, v_ = _blocking_chunk(rs, a[sl], b[sl], None if ia is None else ia[sl],
+                                 None if ib is None else ib[sl])
+        out_s.append(s_ + lo)
+        out_v.append(v_)
+    return np.concatenate(out_s), np.concatenate(out_v)
+
+
+def _blocking_chunk(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | None,
+                    ib: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
     seg, edge = _candidate_pairs(rs, a, b)
