@@ -138,11 +138,14 @@ class Obstacle:
         if len(clean) < 3:
             raise ScenarioError(f"{name}: footprint needs at least 3 distinct vertices, got {len(clean)}")
         poly = Polygon(clean)
-        if poly.area <= 0.0:
-            raise ScenarioError(f"{name}: footprint has zero area")
+        arr = np.asarray(clean)
+        if np.linalg.matrix_rank(arr - arr.mean(axis=0), tol=1e-9) < 2:
+            raise ScenarioError(f"{name}: footprint has zero area (its vertices are collinear)")
         if not poly.is_valid:
             reason = shapely.is_valid_reason(poly)
             raise ScenarioError(f"{name}: footprint is not a simple polygon ({reason})")
+        if poly.area <= 0.0:
+            raise ScenarioError(f"{name}: footprint has zero area")
         poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else \
             shapely.geometry.polygon.orient(poly, 1.0)
         fp = np.asarray(poly.exterior.coords, dtype=float)[:-1]
@@ -415,7 +418,9 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
     if origin is None:
         if not ll:
             raise ScenarioError("geojson: no obstacles and no origin to place the frame")
-        allpts = np.concatenate(ll)
+        # the mean of the distinct vertices (a closed ring repeats its first one)
+        allpts = np.concatenate([r[:-1] if len(r) > 1 and np.array_equal(r[0], r[-1]) else r
+                                 for r in ll])
         origin = Origin(lat_deg=float(allpts[:, 1].mean()), lon_deg=float(allpts[:, 0].mean()),
                         alt_m=0.0)
 

@@ -40,7 +40,8 @@ class VerificationReport:
 
 def segment_segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray,
                              q2: np.ndarray) -> np.ndarray:
-    """Distances (K,) between 3D segments p1[k]q1[k] and p2[k]q2[k] (closest points, clamped)."""
+    """Distances (K,) between 3D segments p1[k]q1[k] and p2[k]q2[k] (closest points, clamped;
+    degenerate segments are points)."""
     d1 = q1 - p1
     d2 = q2 - p2
     r = p1 - p2
@@ -49,44 +50,60 @@ def segment_segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray,
     f = np.einsum("ij,ij->i", d2, r)
     c = np.einsum("ij,ij->i", d1, r)
     b = np.einsum("ij,ij->i", d1, d2)
+    eps = 1e-24
+    pa = a > eps
+    pe = e > eps
+    sa = np.where(pa, a, 1.0)
+    se = np.where(pe, e, 1.0)
     denom = a * e - b * b
-    eps = 1e-18
+    general = pa & pe
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(denom > eps * np.maximum(a * e, eps), (b * f - c * e) / denom, 0.0)
-        s = np.clip(np.where(a > eps, s, 0.0), 0.0, 1.0)
-        t = np.where(e > eps, (b * s + f) / e, 0.0)
-        # clamp t and recompute s where needed
-        t_lo = t < 0.0
-        t_hi = t > 1.0
-        t = np.clip(t, 0.0, 1.0)
-        s_re = np.where(a > eps, np.clip(np.where(t_lo, -c, b - c) / a, 0.0, 1.0), 0.0)
-        s = np.where(t_lo | t_hi, s_re, s)
+        s_gen = np.where(general & (denom > eps * np.maximum(a * e, eps)),
+                         np.clip((b * f - c * e) / np.where(denom > 0, denom, 1.0), 0.0, 1.0), 0.0)
+    t_gen = (b * s_gen + f) / se
+    s_lo = np.clip(-c / sa, 0.0, 1.0)
+    s_hi = np.clip((b - c) / sa, 0.0, 1.0)
+    s_gen = np.where(t_gen < 0.0, s_lo, np.where(t_gen > 1.0, s_hi, s_gen))
+    t_gen = np.clip(t_gen, 0.0, 1.0)
+    # first segment a point: t from projecting it; second a point: s likewise
+    s = np.where(general, s_gen, np.where(pa, s_lo, 0.0))
+    t = np.where(general, t_gen, np.where(pe, np.clip(f / se, 0.0, 1.0), 0.0))
     c1 = p1 + d1 * s[:, None]
     c2 = p2 + d2 * t[:, None]
     return np.linalg.norm(c1 - c2, axis=1)
 
 
-def _enters_interior(scenario: Scenario, a: np.ndarray, b: np.ndarray, k: int) -> bool:
-    """Whether segment a-b passes through the open interior of obstacle k."""
-    o = scenario.obstacles[k]
-    lo, hi = o.base + TOL_M, o.top - TOL_M
-    za, zb = a[2], b[2]
-    if za == zb:
-        if not (lo < za < hi):
-            return False
-        t0, t1 = 0.0, 1.0
+def _meets_prisms(a: np.ndarray, b: np.ndarray, polys: np.ndarray, base: np.ndarray,
+                  top: np.ndarray, *, open_interior: bool) -> np.ndarray:
+    """Bool (K,): whether segment a[k]-b[k] meets prism k (its open interior if
+    ``open_interior``, else the closed prism)."""
+    shrink = TOL_M if open_interior else 0.0
+    lo, hi = base + shrink, top - shrink
+    za, zb = a[:, 2], b[:, 2]
+    dz = zb - za
+    flat = np.abs(dz) < 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta = np.where(flat, -np.inf, (lo - za) / np.where(flat, 1.0, dz))
+        tb = np.where(flat, np.inf, (hi - za) / np.where(flat, 1.0, dz))
+    t0 = np.maximum(0.0, np.minimum(ta, tb))
+    t1 = np.minimum(1.0, np.maximum(ta, tb))
+    in_slab = np.where(flat, (za > lo) & (za < hi) if open_interior else (za >= lo) & (za <= hi),
+                       (t1 > t0) if open_interior else (t1 >= t0))
+    out = np.zeros(len(a), dtype=bool)
+    k = np.nonzero(in_slab)[0]
+    if len(k) == 0:
+        return out
+    p0 = a[k] + t0[k, None] * (b[k] - a[k])
+    p1 = a[k] + t1[k, None] * (b[k] - a[k])
+    pts = np.all(np.abs(p0[:, :2] - p1[:, :2]) < 1e-12, axis=1)
+    geoms = shapely.linestrings(np.stack([p0[:, :2], p1[:, :2]], axis=1))
+    if np.any(pts):
+        geoms[pts] = shapely.points(p0[pts, :2])
+    if open_interior:
+        out[k] = shapely.relate_pattern(geoms, polys[k], "T********")
     else:
-        ta, tb = (lo - za) / (zb - za), (hi - za) / (zb - za)
-        t0, t1 = max(0.0, min(ta, tb)), min(1.0, max(ta, tb))
-        if t1 <= t0:
-            return False
-    p0 = a + t0 * (b - a)
-    p1 = a + t1 * (b - a)
-    if np.allclose(p0[:2], p1[:2], atol=1e-12):
-        return bool(shapely.contains_xy(o.polygon, p0[0], p0[1])) and \
-            o.polygon.exterior.distance(shapely.Point(p0[:2])) > TOL_M
-    line = shapely.LineString([p0[:2], p1[:2]])
-    return bool(shapely.relate_pattern(line, o.polygon, "T********"))
+        out[k] = shapely.intersects(geoms, polys[k])
+    return out
 
 
 def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport:
@@ -163,13 +180,15 @@ def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport
                 sl = slice(lo, lo + 1_000_000)
                 dd = segment_segment_distance(a[seg[pp[sl]]], b[seg[pp[sl]]], e0[sl], e1[sl])
                 np.minimum.at(dist, pp[sl], dd)
-            # crossings of the interior
-            for k in np.nonzero(dist <= TOL_M)[0]:
-                if _enters_interior(scenario, a[seg[k]], b[seg[k]], int(obs[k])):
-                    raise VerificationError(
-                        f"segment {int(seg[k])} {a[seg[k]].round(3).tolist()} -> "
-                        f"{b[seg[k]].round(3).tolist()} passes through obstacle "
-                        f"{obstacles[int(obs[k])].id}")
+            # segments that meet the prism itself (distance 0): with a clearance, touching
+            # is too close; with none, only entering the open interior is a collision
+            meets = _meets_prisms(a[seg], b[seg], polys[obs], base[obs], top[obs],
+                                  open_interior=(c == 0.0))
+            for k in np.nonzero(meets)[0]:
+                raise VerificationError(
+                    f"segment {int(seg[k])} {a[seg[k]].round(3).tolist()} -> "
+                    f"{b[seg[k]].round(3).tolist()} passes through obstacle "
+                    f"{obstacles[int(obs[k])].id}")
             bad = np.nonzero(dist < c - TOL_M)[0]
             if len(bad):
                 k = bad[np.argmin(dist[bad])]

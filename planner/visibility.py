@@ -67,6 +67,7 @@ class RingSet:
     ei: np.ndarray
     elen: np.ndarray
     ebox: np.ndarray
+    pbox: np.ndarray
     _tree: list = field(default_factory=list, repr=False)
 
     @classmethod
@@ -76,7 +77,8 @@ class RingSet:
             z = np.zeros(0, dtype=np.int64)
             e2 = np.zeros((0, 2))
             return cls(verts=e2, nxt=z, prv=z, owner=z, convex=np.zeros(0, dtype=bool),
-                       polygons=polys, eo=e2, ei=e2, elen=np.zeros(0), ebox=np.zeros((0, 4)))
+                       polygons=polys, eo=e2, ei=e2, elen=np.zeros(0), ebox=np.zeros((0, 4)),
+                       pbox=np.zeros((0, 4)))
         polys = _orient(shapely.polygons(shapely.get_exterior_ring(polys)))
         coords, ring_idx = shapely.get_coordinates(shapely.get_exterior_ring(polys),
                                                    return_index=True)
@@ -108,7 +110,8 @@ class RingSet:
                                 np.maximum(coords[:, 0], e1[:, 0]) + TOL_M,
                                 np.maximum(coords[:, 1], e1[:, 1]) + TOL_M])
         return cls(verts=coords, nxt=nxt, prv=prv, owner=ring_idx.astype(np.int64),
-                   convex=convex, polygons=polys, eo=eo, ei=ei, elen=elen, ebox=ebox)
+                   convex=convex, polygons=polys, eo=eo, ei=ei, elen=elen, ebox=ebox,
+                   pbox=shapely.bounds(polys))
 
     def __len__(self) -> int:
         return len(self.verts)
@@ -211,6 +214,29 @@ def _blocking_chunk(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | 
             hit[on[ent]] = True
         out_s.append(seg[hit])
         out_v.append(edge[hit])
+    # a segment between two points that are not vertices can lie wholly inside a polygon
+    free_ends = np.ones(len(a), dtype=bool)
+    for ends in (ia, ib):
+        if ends is not None:
+            free_ends &= np.asarray(ends) < 0
+    k = np.nonzero(free_ends)[0]
+    if len(k) and len(rs.polygons):
+        mid = 0.5 * (a[k] + b[k])
+        pb = rs.pbox
+        near = (mid[:, None, 0] > pb[:, 0]) & (mid[:, None, 0] < pb[:, 2]) & \
+            (mid[:, None, 1] > pb[:, 1]) & (mid[:, None, 1] < pb[:, 3])
+        si, pi = np.nonzero(near)
+        if len(si):
+            inside = shapely.contains_xy(rs.polygons[pi], mid[si, 0], mid[si, 1])
+            si, pi = si[inside], pi[inside]
+            if len(si):
+                deep = shapely.distance(shapely.get_exterior_ring(rs.polygons[pi]),
+                                        shapely.points(mid[si])) > TOL_M
+                si, pi = si[deep], pi[deep]
+                if len(si):
+                    first_vertex = np.searchsorted(rs.owner, pi)
+                    out_s.append(k[si])
+                    out_v.append(first_vertex)
     for ends, sign in ((ia, 1.0), (ib, -1.0)):
         if ends is None:
             continue
@@ -449,6 +475,14 @@ class PlaneWorld:
         if self.extension == "touching" and len(hit):
             hit = np.unique(self.labels[hit])
         return frozenset(int(h) for h in hit)
+
+    def o_bl(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """The sections in Core's O_BL for the base line s -> t (indices into ``sections``)."""
+        hit = self.crossed(np.asarray(s, dtype=float), np.asarray(t, dtype=float))
+        if self.extension == "touching":
+            return np.nonzero(np.isin(self.labels, list(hit)))[0] if hit else \
+                np.zeros(0, dtype=np.int64)
+        return np.array(sorted(hit), dtype=np.int64)
 
     def _group_polygons(self, members: frozenset) -> np.ndarray:
         if self.extension != "touching":

@@ -1,0 +1,149 @@
+"""2D visibility, exact shortest paths, Core's O_BL (the paper's figure 2) and BLOVL."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner import NoPathError
+from planner.result import path_length
+from planner.visibility import PlaneWorld, RingSet, segments_blocked, shortest_path
+
+
+def sq(x0, y0, x1, y1):
+    return shapely.box(x0, y0, x1, y1)
+
+
+def path_is_free(path, polygons, tol=1e-6):
+    """Reference check with shapely: no segment meets a polygon shrunk by ``tol`` (the
+    planner's visibility test counts points within 1e-7 m of a boundary as on it)."""
+    for a, b in zip(path[:-1], path[1:]):
+        line = shapely.LineString([a, b])
+        for p in polygons:
+            core = p.buffer(-tol)
+            if not core.is_empty and shapely.intersects(line, core):
+                return False
+    return True
+
+
+@pytest.mark.parametrize("a, b, blocked", [
+    ((-5, 5), (15, 5), True),     # straight through
+    ((-5, -5), (15, -5), False),  # beside
+    ((0, 0), (10, 10), True),     # the diagonal, vertex to vertex
+    ((0, 0), (10, 0), False),     # along an edge
+    ((-5, 0), (15, 0), False),    # along an edge, beyond both ends
+    ((-5, -5), (15, 15), True),   # through two vertices and the interior
+    ((-5, 5), (5, -5), False),    # touches a vertex only
+    ((0, 0), (-5, -5), False),    # leaves a vertex outwards
+    ((2, 2), (8, 8), True),       # inside
+])
+def test_segments_blocked_by_a_square(a, b, blocked):
+    rs = RingSet.from_polygons([sq(0, 0, 10, 10)])
+    ia = np.array([_vertex(rs, a)])
+    ib = np.array([_vertex(rs, b)])
+    assert segments_blocked(rs, np.array([a], float), np.array([b], float), ia, ib)[0] == blocked
+
+
+def _vertex(rs, p):
+    hit = np.nonzero(np.all(np.isclose(rs.verts, p), axis=1))[0]
+    return int(hit[0]) if len(hit) else -1
+
+
+def test_through_a_reflex_vertex_is_blocked():
+    ell = shapely.Polygon([(0, 0), (30, 0), (30, 10), (10, 10), (10, 30), (0, 30)])
+    rs = RingSet.from_polygons([ell])
+    # (10, 10) is the reflex corner; a line through it along the diagonal enters the L
+    assert segments_blocked(rs, np.array([[20.0, 20.0]]), np.array([[5.0, 5.0]]))[0]
+    # along the inner edge it does not
+    assert not segments_blocked(rs, np.array([[10.0, 20.0]]), np.array([[10.0, 10.0]]))[0]
+
+
+def test_shortest_path_around_one_square_is_analytic():
+    p = shortest_path([sq(40, -10, 60, 10)], (0, 0), (100, 0))
+    expected = 2 * math.hypot(40, 10) + 20
+    assert path_length(p) == pytest.approx(expected)
+    assert p[0].tolist() == [0, 0] and p[-1].tolist() == [100, 0]
+
+
+def test_no_path_out_of_an_enclosure():
+    ring = shapely.Polygon([(-50, -50), (50, -50), (50, 50), (-50, 50)],
+                           holes=[[(-40, -40), (40, -40), (40, 40), (-40, 40)]])
+    parts = [sq(-50, -50, 50, -40), sq(-50, 40, 50, 50), sq(-50, -50, -40, 50), sq(40, -50, 50, 50)]
+    assert ring.area > 0
+    with pytest.raises(NoPathError, match="enclosed"):
+        shortest_path(parts, (0, 0), (100, 0))
+
+
+polys = st.lists(st.tuples(st.floats(5, 190), st.floats(-60, 60), st.floats(2, 30), st.floats(2, 30)),
+                 min_size=1, max_size=12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(polys)
+def test_exact_path_is_free_and_no_longer_than_blovl(boxes):
+    shapes = [sq(x, y, x + w, y + h) for x, y, w, h in boxes]
+    s, t = np.array([0.0, 0.0]), np.array([200.0, 3.0])
+    union = shapely.union_all(shapes)
+    if union.contains(shapely.Point(s)) or union.contains(shapely.Point(t)) or \
+            union.distance(shapely.Point(s)) < 1e-3 or union.distance(shapely.Point(t)) < 1e-3:
+        return
+    try:
+        exact = shortest_path(shapes, s, t)
+    except NoPathError:
+        return
+    assert path_is_free(exact, shapes)
+    assert path_length(exact) == pytest.approx(float(np.linalg.norm(np.diff(exact, axis=0),
+                                                                    axis=1).sum()))
+    world = PlaneWorld(shapes)
+    try:
+        b = world.blovl(s, t)
+    except NoPathError:
+        return
+    assert b[0].tolist() == s.tolist() and b[-1].tolist() == t.tolist()
+    assert path_is_free(b, shapes)
+    assert path_length(b) >= path_length(exact) - 1e-6
+
+
+def figure2_world(extension):
+    # base line from (0, 0) to (100, 0); 1 and 2 lie on it, 3 touches 1, 4 overlaps 2,
+    # 5 is neither on it nor touching anything on it.
+    sections = [
+        sq(20, -10, 30, 10),    # 1
+        sq(60, -5, 70, 15),     # 2
+        sq(25, 10, 45, 30),     # 3: touches 1 along y = 10
+        sq(65, -30, 80, -3),    # 4: overlaps 2
+        sq(40, -60, 55, -40),   # 5
+    ]
+    return PlaneWorld(sections, extension=extension)
+
+
+def test_core_obstacles_of_figure_2():
+    s, t = (0.0, 0.0), (100.0, 0.0)
+    assert figure2_world("touching").o_bl(s, t).tolist() == [0, 1, 2, 3]
+    assert figure2_world("none").o_bl(s, t).tolist() == [0, 1]
+
+
+@pytest.mark.parametrize("extension", ["touching", "none"])
+def test_blovl_on_figure_2_is_free(extension):
+    w = figure2_world(extension)
+    p = w.blovl(np.array([0.0, 0.0]), np.array([100.0, 0.0]))
+    assert path_is_free(p, list(w.sections))
+    assert p[0].tolist() == [0, 0] and p[-1].tolist() == [100, 0]
+
+
+def test_core_ignores_obstacles_off_the_base_line_and_blovl_repairs_that():
+    # Core around the wall on the base line would go through the box beside it; BLOVL recurses
+    wall = sq(40, -25, 50, 20)  # going over the top (y = 20) is shorter than below
+    side = sq(5, 12, 35, 40)    # and the leg to the top corner passes through this box
+    w = PlaneWorld([wall, side])
+    core = w.core(np.array([0.0, 0.0]), np.array([100.0, 0.0]))
+    assert core[1].tolist() == [40.0, 20.0]
+    assert not path_is_free(core, [wall, side])
+    assert w.o_bl((0, 0), (100, 0)).tolist() == [0]
+    p = w.blovl(np.array([0.0, 0.0]), np.array([100.0, 0.0]))
+    assert path_is_free(p, [wall, side])
