@@ -1,0 +1,712 @@
+"""The mission-transfer client as a state machine with no socket.
+
+One :class:`MissionTransfer` runs one operation (upload, download, clear, set current) for one
+mission type against one vehicle. It is driven from outside::
+
+    out = t.start(now_s)              # messages to send
+    out = t.receive(msg, now_s=now)   # for every message from the vehicle
+    out = t.poll(now_s)               # whenever now_s reaches t.deadline_s
+    t.done, t.error, t.items          # the outcome
+
+Every (state, event) pair that does something is listed in :data:`TRANSITIONS`; any other pair
+is ignored (unrelated or late messages are normal on a shared link). The protocol follows
+MAVLINK.md: COUNT is resent until the first request; an item asked again is sent again; every
+step has a timeout and at most ``max_retries`` retries; ArduPilot's mid-transfer
+INVALID_SEQUENCE ACK is not fatal; a request beyond count, an early ACK or an error ACK end the
+upload with an error naming the step and the result code.
+
+Timeouts adapt to the link: the round-trip times of exchanges that needed a single
+transmission (Karn's rule) set the timeout (:class:`RttEstimator`), doubled from the third
+attempt of a step. On loopback a lost message costs about ten milliseconds; on a radio link the
+timeout grows to the link's RTT.
+
+>>> from .protocol import MissionItem, MissionRequest, MissionAck
+>>> items = [MissionItem(seq=0, frame=6, command=16, current=1, x=1, y=2, z=10.0)]
+>>> t = MissionTransfer.upload(items, target_system=1, target_component=1)
+>>> [type(m).__name__ for m in t.start(0.0)]
+['MissionCount']
+>>> [type(m).__name__ for m in t.receive(MissionRequest(target_system=0, target_component=0,
+...                                                      seq=0), now_s=0.01)]
+['MissionItemInt']
+>>> t.receive(MissionAck(target_system=0, target_component=0, type=0), now_s=0.02), t.done, t.ok
+([], True, True)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from enum import Enum
+
+from .errors import (
+    BridgeInputError,
+    RemoteProtocolError,
+    TransferCancelled,
+    TransferError,
+    TransferRejected,
+    TransferTimeout,
+)
+from .protocol import (
+    Cmd,
+    CommandAck,
+    CommandLong,
+    MavResult,
+    Message,
+    MissionAck,
+    MissionClearAll,
+    MissionCount,
+    MissionCurrent,
+    MissionItem,
+    MissionItemInt,
+    MissionRequest,
+    MissionRequestList,
+    MissionResult,
+    MissionSetCurrent,
+    MissionType,
+    result_name,
+)
+
+__all__ = [
+    "MISSION_TYPE_NAMES",
+    "TRANSITIONS",
+    "Cancel",
+    "MissionTransfer",
+    "RttEstimator",
+    "State",
+    "Timeout",
+    "TransferConfig",
+]
+
+log = logging.getLogger(__name__)
+
+MISSION_TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally", 255: "all mission types"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransferConfig:
+    """Timing of the transfer client.
+
+    Parameters
+    ----------
+    timeout_s : timeout of a step before any round trip has been measured (and always, when
+        ``adaptive`` is False).
+    min_timeout_s, max_timeout_s : bounds of the adaptive timeout.
+    max_retries : retransmissions allowed per step (MAVLINK.md: 5).
+    min_step_s : a step is given up no sooner than this after its first transmission, even when
+        its retries ran out faster, so that the vehicle's own re-requests (ArduPilot: after
+        1 s, PX4: after 250 ms) still count.
+    adaptive : measure the round-trip time and set the timeout from it.
+    backoff : double the timeout from the third attempt of a step on.
+    """
+
+    timeout_s: float = 0.5
+    min_timeout_s: float = 0.01
+    max_timeout_s: float = 1.5
+    max_retries: int = 5
+    min_step_s: float = 1.5
+    adaptive: bool = True
+    backoff: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.min_step_s, (int, float)) and self.min_step_s >= 0):
+            raise BridgeInputError(f"min_step_s: must be >= 0 s, got {self.min_step_s!r}")
+        for name in ("timeout_s", "min_timeout_s", "max_timeout_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise BridgeInputError(f"{name}: must be a positive number of seconds, got {v!r}")
+        if self.min_timeout_s > self.max_timeout_s:
+            raise BridgeInputError(f"min_timeout_s {self.min_timeout_s} exceeds max_timeout_s "
+                                   f"{self.max_timeout_s}")
+        if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) \
+                or self.max_retries < 0:
+            raise BridgeInputError(f"max_retries: must be an integer >= 0, got "
+                                   f"{self.max_retries!r}")
+
+
+class RttEstimator:
+    """Round-trip time of a link, shared by the transfers on that link.
+
+    The timeout is ``3 *`` the shortest of the last ``window`` round trips, within
+    ``[min_timeout_s, max_timeout_s]``. Not the mean and deviation of RFC 6298: a vehicle also
+    re-requests on its own timer (PX4 every 250 ms, ArduPilot every second), and the answer to
+    such a re-request looks like a slow answer to our single transmission, which Karn's rule
+    cannot spot. Once timeouts are longer than the vehicle's period, every loss is repaired by
+    the vehicle and every sample is such a one; the shortest sample is never one of them.
+    """
+
+    def __init__(self, config: TransferConfig | None = None, *, window: int = 16) -> None:
+        self.config = config or TransferConfig()
+        self._samples: deque[float] = deque(maxlen=window)
+        self.samples = 0
+
+    def sample(self, rtt_s: float) -> None:
+        if math.isfinite(rtt_s) and rtt_s >= 0:
+            self._samples.append(float(rtt_s))
+            self.samples += 1
+
+    @property
+    def min_s(self) -> float | None:
+        return min(self._samples) if self._samples else None
+
+    def timeout_s(self, attempt: int = 0) -> float:
+        """Timeout of the ``attempt``-th transmission of a step (0 = the first)."""
+        c = self.config
+        if not c.adaptive or not self._samples:
+            base = c.timeout_s
+        else:
+            base = min(max(3 * min(self._samples), c.min_timeout_s), c.max_timeout_s)
+        # The first retry comes quickly (a single lost message is the common case); from then
+        # on the timeout doubles, so a step that fails has waited long enough to mean it.
+        factor = 1 if (attempt < 2 or not c.backoff) else 2 ** (attempt - 1)
+        return min(base * factor, max(base, c.max_timeout_s))
+
+
+class State(Enum):
+    IDLE = "idle"
+    UPLOAD_COUNT = "upload: waiting for the first request"
+    UPLOAD_ITEMS = "upload: sending items"
+    DOWNLOAD_LIST = "download: waiting for the count"
+    DOWNLOAD_ITEMS = "download: requesting items"
+    CLEAR = "clear: waiting for the ack"
+    SET_CURRENT = "set current: waiting for the confirmation"
+    DONE = "done"
+    FAILED = "failed"
+
+
+class Timeout:
+    """Event: the current step's deadline passed (made by :meth:`MissionTransfer.poll`)."""
+
+
+class Cancel:
+    """Event: the caller cancels (made by :meth:`MissionTransfer.cancel`)."""
+
+
+_ACTIVE = (State.UPLOAD_COUNT, State.UPLOAD_ITEMS, State.DOWNLOAD_LIST, State.DOWNLOAD_ITEMS,
+           State.CLEAR, State.SET_CURRENT)
+
+#: (state, event type) -> name of the MissionTransfer method that handles it. Nothing else
+#: changes the state, except ``start`` (IDLE -> the operation's first state).
+TRANSITIONS: dict[tuple[State, type], str] = {
+    (State.UPLOAD_COUNT, MissionRequest): "_upload_request",
+    (State.UPLOAD_ITEMS, MissionRequest): "_upload_request",
+    (State.UPLOAD_COUNT, MissionAck): "_upload_ack",
+    (State.UPLOAD_ITEMS, MissionAck): "_upload_ack",
+    (State.UPLOAD_COUNT, Timeout): "_upload_count_timeout",
+    (State.UPLOAD_ITEMS, Timeout): "_upload_item_timeout",
+    (State.DOWNLOAD_LIST, MissionCount): "_download_count",
+    (State.DOWNLOAD_ITEMS, MissionCount): "_download_count_again",
+    (State.DOWNLOAD_ITEMS, MissionItemInt): "_download_item",
+    (State.DOWNLOAD_LIST, MissionAck): "_download_ack",
+    (State.DOWNLOAD_ITEMS, MissionAck): "_download_ack",
+    (State.DOWNLOAD_LIST, Timeout): "_download_list_timeout",
+    (State.DOWNLOAD_ITEMS, Timeout): "_download_item_timeout",
+    (State.CLEAR, MissionAck): "_clear_ack",
+    (State.CLEAR, Timeout): "_clear_timeout",
+    (State.SET_CURRENT, MissionCurrent): "_set_current_report",
+    (State.SET_CURRENT, CommandAck): "_set_current_ack",
+    (State.SET_CURRENT, Timeout): "_set_current_timeout",
+    **{(s, Cancel): "_cancel" for s in _ACTIVE},
+}
+
+
+class MissionTransfer:
+    """One mission operation against one vehicle; see the module docstring.
+
+    Build it with :meth:`upload`, :meth:`download`, :meth:`clear` or :meth:`set_current`.
+    ``own_system``/``own_component``: when given, messages addressed to someone else are ignored.
+    """
+
+    def __init__(self, operation: str, *, target_system: int, target_component: int,
+                 mission_type: int = MissionType.MISSION,
+                 items: Sequence[MissionItem] = (), seq: int | None = None,
+                 config: TransferConfig | None = None, rtt: RttEstimator | None = None,
+                 own_system: int | None = None, own_component: int | None = None,
+                 on_progress: Callable[[int, int], None] | None = None,
+                 send_ahead: bool = False) -> None:
+        self.operation = operation
+        self.target_system = int(target_system)
+        self.target_component = int(target_component)
+        self.mission_type = int(mission_type)
+        self.config = config or (rtt.config if rtt else TransferConfig())
+        self.rtt = rtt or RttEstimator(self.config)
+        self.own_system = own_system
+        self.own_component = own_component
+        self.on_progress = on_progress
+        #: On an upload timeout, send the next item along with the repeated one. Only for
+        #: vehicles that drop an item they did not ask for (PX4 does): then a lost request
+        #: costs one timeout, not the vehicle's own 250 ms re-request. A vehicle that stores
+        #: whatever arrives (MAVSDK's mission server) must not get it.
+        self.send_ahead = bool(send_ahead)
+        self.state = State.IDLE
+        self.error: TransferError | None = None
+        self.deadline_s = math.inf
+        self.retries_total = 0
+        #: True when every item was sent and requested but the vehicle's final ACK never came
+        #: (or came only as an error after a retransmission of the last item): the mission may
+        #: well be complete on the vehicle, and only a download can tell.
+        self.final_ack_uncertain = False
+        self._items = list(items)
+        self._seq = seq
+        self._retries = 0
+        self._sent_at_s: float | None = None
+        self._step_started_s = 0.0
+        self._sent_count = 0  # transmissions of the message we now wait on
+        # upload
+        self._sent: set[int] = set()
+        self._requested: set[int] = set()
+        self._highest_requested = -1
+        self._last_sent = -1
+        self._last_resent = False
+        # download
+        self._count: int | None = None
+        self._received: list[MissionItem] = []
+        self._expect_seq: int | None = None
+
+    # -- construction ---------------------------------------------------------------------
+
+    @classmethod
+    def upload(cls, items: Sequence[MissionItem], *, target_system: int, target_component: int,
+               mission_type: int | None = None, **kw) -> MissionTransfer:
+        """Upload ``items`` (seq = index, one mission type). Empty ``items`` clears by COUNT 0."""
+        items = list(items)
+        mt = items[0].mission_type if (items and mission_type is None) else (
+            MissionType.MISSION if mission_type is None else int(mission_type))
+        name = MISSION_TYPE_NAMES.get(mt, str(mt))
+        for k, it in enumerate(items):
+            if not isinstance(it, MissionItem):
+                raise BridgeInputError(f"upload: item {k} is not a MissionItem: {it!r}")
+            if it.seq != k:
+                raise BridgeInputError(f"upload: item {k} has seq {it.seq}; seq must equal the "
+                                       "index")
+            if it.mission_type != mt:
+                raise BridgeInputError(f"upload: item {k} has mission_type {it.mission_type}, "
+                                       f"not {mt} ({name}) like the others")
+        if mt == MissionType.ALL:
+            raise BridgeInputError("upload: mission_type 255 (all) is only for clear")
+        if len(items) > 65535:
+            raise BridgeInputError(f"upload: {len(items)} items exceed MISSION_COUNT's limit")
+        return cls("upload", target_system=target_system, target_component=target_component,
+                   mission_type=mt, items=items, **kw)
+
+    @classmethod
+    def download(cls, *, target_system: int, target_component: int,
+                 mission_type: int = MissionType.MISSION, **kw) -> MissionTransfer:
+        if int(mission_type) == MissionType.ALL:
+            raise BridgeInputError("download: mission_type 255 (all) is only for clear")
+        return cls("download", target_system=target_system, target_component=target_component,
+                   mission_type=mission_type, **kw)
+
+    @classmethod
+    def clear(cls, *, target_system: int, target_component: int,
+              mission_type: int = MissionType.MISSION, **kw) -> MissionTransfer:
+        return cls("clear", target_system=target_system, target_component=target_component,
+                   mission_type=mission_type, **kw)
+
+    @classmethod
+    def set_current(cls, seq: int, *, target_system: int, target_component: int,
+                    count: int | None = None, expect_seq: int | None = None,
+                    **kw) -> MissionTransfer:
+        """Make ``seq`` the current mission item.
+
+        Each attempt sends MAV_CMD_DO_SET_MISSION_CURRENT and the deprecated
+        MISSION_SET_CURRENT (vehicles act on one or the other; both are idempotent). It is done
+        on COMMAND_ACK ACCEPTED or on a MISSION_CURRENT reporting ``expect_seq`` (default
+        ``seq``; ArduPilot reports 1 when asked for 0, the home slot).
+        """
+        if isinstance(seq, bool) or not isinstance(seq, int) or seq < 0 \
+                or (count is not None and seq >= count):
+            bound = "" if count is None else f" of a {count}-item mission"
+            raise BridgeInputError(f"set current: invalid index {seq!r}{bound}")
+        t = cls("set_current", target_system=target_system,
+                target_component=target_component, seq=seq, **kw)
+        t._expect_seq = seq if expect_seq is None else int(expect_seq)
+        return t
+
+    # -- outcome --------------------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        return self.state in (State.DONE, State.FAILED)
+
+    @property
+    def ok(self) -> bool:
+        return self.state is State.DONE
+
+    @property
+    def items(self) -> list[MissionItem]:
+        """The downloaded items (download), or the items sent (upload)."""
+        return list(self._received if self.operation == "download" else self._items)
+
+    @property
+    def what(self) -> str:
+        name = MISSION_TYPE_NAMES.get(self.mission_type, f"type {self.mission_type}")
+        if self.operation == "upload":
+            return f"{name} upload of {len(self._items)} items"
+        if self.operation == "download":
+            n = "" if self._count is None else f" of {self._count} items"
+            return f"{name} download{n}"
+        if self.operation == "clear":
+            return f"clear of {name}"
+        return f"set current item {self._seq}"
+
+    # -- driving --------------------------------------------------------------------------
+
+    def start(self, now_s: float) -> list[Message]:
+        if self.state is not State.IDLE:
+            raise RuntimeError(f"{self.what}: already started")
+        if self.operation == "upload":
+            self.state = State.UPLOAD_COUNT
+            return self._send_first(now_s, self._count_msg())
+        if self.operation == "download":
+            self.state = State.DOWNLOAD_LIST
+            return self._send_first(now_s, self._list_msg())
+        if self.operation == "clear":
+            self.state = State.CLEAR
+            return self._send_first(now_s, self._clear_msg())
+        self.state = State.SET_CURRENT
+        out = self._send_first(now_s, self._set_current_msg())
+        return [*out, self._set_current_legacy_msg()]
+
+    def receive(self, msg: Message, *, now_s: float) -> list[Message]:
+        """Handle one message from the vehicle; return the messages to send."""
+        if self.done or not self._addressed_to_us(msg):
+            return []
+        return self._dispatch(msg, now_s)
+
+    def poll(self, now_s: float) -> list[Message]:
+        """Handle the passing of time; call it when ``now_s >= deadline_s`` (or any time)."""
+        if self.done or now_s < self.deadline_s:
+            return []
+        return self._dispatch(Timeout(), now_s)
+
+    def cancel(self, now_s: float) -> list[Message]:
+        """Stop the transfer: tell the vehicle (MISSION_ACK OPERATION_CANCELLED) and fail."""
+        if self.done:
+            return []
+        if self.state is State.IDLE:
+            self._fail(TransferCancelled, "cancelled by us before it started", step="start")
+            return []
+        return self._dispatch(Cancel(), now_s)
+
+    # -- internals ------------------------------------------------------------------------
+
+    def _dispatch(self, event: object, now_s: float) -> list[Message]:
+        handler = TRANSITIONS.get((self.state, type(event)))
+        if handler is None:
+            log.debug("%s: ignoring %s in state %s", self.what, type(event).__name__,
+                      self.state.name)
+            return []
+        return getattr(self, handler)(event, now_s)
+
+    def _addressed_to_us(self, msg: Message) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        if self.own_system is not None and ts not in (0, self.own_system):
+            return False
+        if self.own_component is not None and tc not in (0, self.own_component):
+            return False
+        mt = getattr(msg, "mission_type", None)
+        if mt is not None and self.mission_type != MissionType.ALL and mt != self.mission_type:
+            log.debug("%s: ignoring %s for mission_type %s", self.what, type(msg).__name__, mt)
+            return False
+        return True
+
+    def _arm_timer(self, now_s: float) -> None:
+        self.deadline_s = now_s + self.rtt.timeout_s(self._retries)
+
+    def _send_first(self, now_s: float, msg: Message) -> list[Message]:
+        """Send the first transmission of a new step."""
+        self._retries = 0
+        self._sent_count = 1
+        self._sent_at_s = now_s
+        self._step_started_s = now_s
+        self._arm_timer(now_s)
+        return [msg]
+
+    def _retry(self, now_s: float, make: Callable[[], Message], step: str,
+               why: str) -> list[Message]:
+        """Retransmit (``make()`` builds the message after the counters moved), or give up."""
+        if self._retries >= self.config.max_retries:
+            give_up_s = self._step_started_s + self.config.min_step_s
+            if now_s < give_up_s and why == "timeout":
+                self.deadline_s = give_up_s  # no more copies; wait for the vehicle's own retry
+                return []
+            self._fail(TransferTimeout,
+                       f"{why}: no progress after {self._retries} retries "
+                       f"({now_s - self._step_started_s:.2f} s)", step=step)
+            return []
+        self._retries += 1
+        self.retries_total += 1
+        self._sent_count += 1
+        self._arm_timer(now_s)
+        log.debug("%s: %s at %s, retry %d", self.what, why, step, self._retries)
+        return [make()]
+
+    def _measured(self, now_s: float) -> None:
+        # Karn: a reply to a retransmitted message could answer any of its copies.
+        if self._sent_count == 1 and self._sent_at_s is not None:
+            self.rtt.sample(now_s - self._sent_at_s)
+
+    def _fail(self, kind: type[TransferError], detail: str, *, step: str,
+              result: int | None = None) -> None:
+        self.state = State.FAILED
+        self.deadline_s = math.inf
+        self.error = kind(f"{self.what} failed at {step}: {detail}", operation=self.operation,
+                          mission_type=self.mission_type, step=step, result=result)
+        log.info("%s", self.error)
+
+    def _finish(self) -> None:
+        self.state = State.DONE
+        self.deadline_s = math.inf
+
+    def _ack(self, result: int) -> MissionAck:
+        return MissionAck(target_system=self.target_system,
+                          target_component=self.target_component, type=int(result),
+                          mission_type=self.mission_type)
+
+    def _progress(self, done: int, total: int) -> None:
+        if self.on_progress is not None:
+            self.on_progress(done, total)
+
+    def _cancel(self, event: Cancel, now_s: float) -> list[Message]:
+        self._fail(TransferCancelled, "cancelled by us", step=self._step())
+        return [self._ack(MissionResult.OPERATION_CANCELLED)]
+
+    def _step(self) -> str:
+        if self.state is State.UPLOAD_COUNT:
+            return "count"
+        if self.state is State.UPLOAD_ITEMS:
+            if self._last_sent == len(self._items) - 1 and \
+                    len(self._requested) == len(self._items):
+                return "final ack"
+            return f"item {self._last_sent}"
+        if self.state is State.DOWNLOAD_LIST:
+            return "list"
+        if self.state is State.DOWNLOAD_ITEMS:
+            return f"item {len(self._received)}"
+        if self.state is State.CLEAR:
+            return "clear"
+        return "set current"
+
+    # upload ------------------------------------------------------------------------------
+
+    def _count_msg(self) -> MissionCount:
+        return MissionCount(target_system=self.target_system,
+                            target_component=self.target_component, count=len(self._items),
+                            mission_type=self.mission_type)
+
+    def _item_msg(self, seq: int) -> MissionItemInt:
+        self._sent.add(seq)
+        return MissionItemInt(target_system=self.target_system,
+                              target_component=self.target_component, item=self._items[seq])
+
+    def _upload_request(self, req: MissionRequest, now_s: float) -> list[Message]:
+        n, seq = len(self._items), req.seq
+        if seq >= n:
+            self._fail(RemoteProtocolError,
+                       f"the vehicle requested seq {seq}, beyond the {n} items announced",
+                       step=f"item {seq}")
+            return []
+        self.state = State.UPLOAD_ITEMS
+        if seq > self._highest_requested:
+            # Progress: the vehicle has everything before seq.
+            if seq == self._highest_requested + 1:
+                self._measured(now_s)
+            self._highest_requested = seq
+            self._requested.add(seq)
+            self._progress(seq, n)
+            self._last_sent = seq
+            self._last_resent = False
+            return self._send_first(now_s, self._item_msg(seq))
+        # Asked again (our item was lost), or asked for an earlier one: send it again, as a
+        # retry of this step.
+        self._requested.add(seq)
+        self._last_sent = seq
+        self._last_resent = False
+        return self._retry(now_s, lambda: self._item_msg(seq), f"item {seq}",
+                           f"the vehicle asked for seq {seq} again")
+
+    def _upload_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+        n = len(self._items)
+        step = self._step()
+        if ack.type == MissionResult.ACCEPTED:
+            if len(self._sent) == n:
+                self._measured(now_s)
+                self._progress(n, n)
+                self._finish()
+                return []
+            self._fail(RemoteProtocolError,
+                       f"the vehicle answered {result_name(ack.type)} before it was sent all "
+                       f"items ({len(self._sent)} of {n})", step=step, result=ack.type)
+            return []
+        if ack.type == MissionResult.INVALID_SEQUENCE:
+            # ArduPilot answers a duplicate or out-of-order item so, and asks for the right one
+            # only a second later. If it says so to a repeat of the item it asked for last, it
+            # holds that item and wants the next: its request was lost. Send the next at once.
+            k = self._last_sent
+            if self._last_resent and k == self._highest_requested and k + 1 < n:
+                log.debug("%s: INVALID_SEQUENCE to a repeat of %d: sending %d", self.what, k,
+                          k + 1)
+                self._sent_count = 2  # no RTT sample from this exchange
+                return self._upload_request(MissionRequest(
+                    target_system=0, target_component=0, seq=k + 1,
+                    mission_type=self.mission_type), now_s)
+            log.debug("%s: vehicle answered INVALID_SEQUENCE at %s (not fatal)", self.what, step)
+            return []
+        if step == "final ack" and self._last_resent:
+            # An error after we repeated the last item: the first copy may have completed the
+            # upload (its ACK lost) and this answers the repeat. Only a download can tell.
+            self.final_ack_uncertain = True
+            self._fail(TransferRejected, f"the vehicle answered {result_name(ack.type)} to a "
+                       "repeated last item; its final ACK was lost", step=step, result=ack.type)
+            return []
+        if ack.type == MissionResult.OPERATION_CANCELLED:
+            self._fail(TransferCancelled, "the vehicle cancelled the upload "
+                       f"({result_name(ack.type)})", step=step, result=ack.type)
+            return []
+        self._fail(TransferRejected, f"vehicle answered {result_name(ack.type)}", step=step,
+                   result=ack.type)
+        return []
+
+    def _upload_count_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        return self._retry(now_s, self._count_msg, "count", "timeout")
+
+    def _upload_item_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        step = self._step()
+        k = self._last_sent
+        out = self._retry(now_s, lambda: self._item_msg(k), step, "timeout")
+        if self.state is State.FAILED and step == "final ack":
+            self.final_ack_uncertain = True
+        if out:
+            self._last_resent = True
+            if self.send_ahead and k == self._highest_requested and k + 1 < len(self._items):
+                out.append(self._item_msg(k + 1))
+        return out
+
+    # download ----------------------------------------------------------------------------
+
+    def _request_msg(self, seq: int) -> MissionRequest:
+        return MissionRequest(target_system=self.target_system,
+                              target_component=self.target_component, seq=seq,
+                              mission_type=self.mission_type)
+
+    def _download_count(self, msg: MissionCount, now_s: float) -> list[Message]:
+        self._measured(now_s)
+        self._count = int(msg.count)
+        self._progress(0, self._count)
+        if self._count == 0:
+            self._finish()
+            return [self._ack(MissionResult.ACCEPTED)]
+        self.state = State.DOWNLOAD_ITEMS
+        return self._send_first(now_s, self._request_msg(0))
+
+    def _download_count_again(self, msg: MissionCount, now_s: float) -> list[Message]:
+        if msg.count != self._count:
+            self._fail(RemoteProtocolError, f"the vehicle announced {msg.count} items after "
+                       f"announcing {self._count}", step=self._step())
+            return [self._ack(MissionResult.ERROR)]
+        return []  # a duplicate of the first COUNT
+
+    def _download_item(self, msg: MissionItemInt, now_s: float) -> list[Message]:
+        item = msg.item
+        expected = len(self._received)
+        assert self._count is not None
+        if item.seq != expected:
+            # A duplicate or a late answer to an earlier request: drop it; the timer re-asks.
+            log.debug("%s: dropping item %d while waiting for %d", self.what, item.seq, expected)
+            return []
+        self._measured(now_s)
+        self._received.append(item)
+        self._progress(len(self._received), self._count)
+        if len(self._received) == self._count:
+            self._finish()
+            return [self._ack(MissionResult.ACCEPTED)]
+        return self._send_first(now_s, self._request_msg(expected + 1))
+
+    def _download_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+        step = self._step()
+        if ack.type == MissionResult.OPERATION_CANCELLED:
+            self._fail(TransferCancelled, "the vehicle cancelled the download", step=step,
+                       result=ack.type)
+        elif ack.type == MissionResult.ACCEPTED:
+            log.debug("%s: ignoring an ACCEPTED ACK during a download", self.what)
+            return []
+        else:
+            self._fail(TransferRejected, f"vehicle answered {result_name(ack.type)}", step=step,
+                       result=ack.type)
+        return []
+
+    def _list_msg(self) -> MissionRequestList:
+        return MissionRequestList(target_system=self.target_system,
+                                  target_component=self.target_component,
+                                  mission_type=self.mission_type)
+
+    def _download_list_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        return self._retry(now_s, self._list_msg, "list", "timeout")
+
+    def _download_item_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        k = len(self._received)
+        return self._retry(now_s, lambda: self._request_msg(k), self._step(), "timeout")
+
+    # clear -------------------------------------------------------------------------------
+
+    def _clear_msg(self) -> MissionClearAll:
+        return MissionClearAll(target_system=self.target_system,
+                               target_component=self.target_component,
+                               mission_type=self.mission_type)
+
+    def _clear_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+        if ack.type == MissionResult.ACCEPTED:
+            self._finish()
+        elif ack.type == MissionResult.OPERATION_CANCELLED:
+            self._fail(TransferCancelled, "the vehicle cancelled", step="clear",
+                       result=ack.type)
+        else:
+            self._fail(TransferRejected, f"vehicle answered {result_name(ack.type)}",
+                       step="clear", result=ack.type)
+        return []
+
+    def _clear_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        return self._retry(now_s, self._clear_msg, "clear", "timeout")
+
+    # set current -------------------------------------------------------------------------
+
+    def _set_current_msg(self) -> CommandLong:
+        p = (float(self._seq or 0), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return CommandLong(target_system=self.target_system,
+                           target_component=self.target_component,
+                           command=Cmd.DO_SET_MISSION_CURRENT,
+                           confirmation=min(max(self._sent_count - 1, 0), 255), params=p)
+
+    def _set_current_legacy_msg(self) -> MissionSetCurrent:
+        return MissionSetCurrent(target_system=self.target_system,
+                                 target_component=self.target_component, seq=self._seq or 0)
+
+    def _set_current_report(self, msg: MissionCurrent, now_s: float) -> list[Message]:
+        if msg.seq == self._expect_seq:
+            self._finish()
+        return []  # an older report, still showing the previous item
+
+    def _set_current_ack(self, ack: CommandAck, now_s: float) -> list[Message]:
+        if ack.command != Cmd.DO_SET_MISSION_CURRENT:
+            return []
+        if ack.result == MavResult.ACCEPTED:
+            self._finish()
+        elif ack.result in (MavResult.IN_PROGRESS, MavResult.UNSUPPORTED):
+            pass  # UNSUPPORTED: the vehicle may still act on MISSION_SET_CURRENT
+        else:
+            try:
+                name = f"MAV_RESULT_{MavResult(ack.result).name}"
+            except ValueError:
+                name = f"MAV_RESULT {ack.result}"
+            self._fail(TransferRejected, f"vehicle answered {name}", step="set current",
+                       result=ack.result)
+        return []
+
+    def _set_current_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        # COMMAND_LONG retransmissions carry an increasing confirmation number.
+        out = self._retry(now_s, self._set_current_msg, "set current", "timeout")
+        return [*out, self._set_current_legacy_msg()] if out else out
