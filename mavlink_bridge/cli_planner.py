@@ -1,12 +1,14 @@
-"""``blovl plan``, ``blovl scenario``, ``blovl bench``."""
+"""``blovl plan`` and ``blovl bench``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import planner
-from planner import PlannerConfig
+from planner import PlannerConfig, ScenarioError
+from planner.config import EXTENSION_RULES
 
 
 def _angles(text: str) -> tuple[float, ...]:
@@ -14,30 +16,117 @@ def _angles(text: str) -> tuple[float, ...]:
         vals = tuple(float(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"angles must be comma-separated degrees, got {text!r}")
-    if not vals:
-        raise argparse.ArgumentTypeError(f"angles must list at least one angle, got {text!r}")
+    if not vals or not all(abs(v) < 1e6 for v in vals):
+        raise argparse.ArgumentTypeError(f"angles must list finite degrees, got {text!r}")
     return vals
 
 
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        vals = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
+    if not vals or min(vals) < 0:
+        raise argparse.ArgumentTypeError(f"expected non-negative integers, got {text!r}")
+    return vals
+
+
+def _writable(path: str, what: str) -> Path:
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ScenarioError(f"{what} {path}: folder {parent} does not exist")
+    if p.is_dir():
+        raise ScenarioError(f"{what} {path}: is a folder")
+    return p
+
+
 def register(sub: "argparse._SubParsersAction") -> None:
-    p = sub.add_parser("plan", help="plan a path for a scenario file (JSON or GeoJSON)")
+    p = sub.add_parser("plan", help="plan a path for a scenario file (JSON or GeoJSON)",
+                       description="Plan a verified path; write the plan JSON and a picture.")
     p.add_argument("scenario", help="scenario JSON or GeoJSON file")
     p.add_argument("--planner", default="blovl3d", choices=planner.PLANNERS)
     p.add_argument("--angles", type=_angles, default=None, metavar="DEG,DEG,...",
-                   help="rotation angles of the plane in degrees (blovl3d)")
+                   help="rotation angles of the plane about the base line, degrees (blovl3d; "
+                        "default the paper's 0,10,30,45,60,120,135,150,170)")
+    p.add_argument("--extension", choices=EXTENSION_RULES, default="touching",
+                   help="what Core counts as an 'extension' of the obstacles on the base line")
     p.add_argument("--out", help="write the plan JSON here")
-    p.add_argument("--plot", help="write a picture (top and 3D view) here")
+    p.add_argument("--plot", help="write a picture (top view and 3D view) here, PNG")
+    p.add_argument("--planes", action="store_true",
+                   help="draw the rotated planes the planner chose in the picture")
     p.set_defaults(func=cmd_plan)
+
+    b = sub.add_parser("bench", help="benchmarks: the paper's Table 2, the Manhattan city, "
+                                     "mission upload",
+                       description="Reproduce the paper's Table 2 protocol (random scenarios "
+                                   "of 50..200 obstacles, 10 each) and print it beside the "
+                                   "paper's figures; optionally the Manhattan city and the "
+                                   "upload benchmark. Writes JSON with --json.")
+    b.add_argument("--suite", choices=("table2", "manhattan", "upload", "all"), default="table2")
+    b.add_argument("--sizes", type=_ints, default=(50, 75, 100, 125, 150, 175, 200),
+                   metavar="N,N,...", help="obstacle counts (Table 2: 50,75,...,200)")
+    b.add_argument("--runs", type=int, default=10, help="scenarios per size (Table 2: 10)")
+    b.add_argument("--seed", type=int, default=0, help="first seed of the random scenarios")
+    b.add_argument("--kind", default="paper", help="scenario kind (planner.generate.KINDS)")
+    b.add_argument("--json", dest="json_out", metavar="FILE", help="write the results here")
+    b.set_defaults(func=cmd_bench)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    out = _writable(args.out, "--out") if args.out else None
+    plot = _writable(args.plot, "--plot") if args.plot else None
     scenario = planner.load_scenario(args.scenario)
-    kw = {"planner": args.planner}
+    kw = {"planner": args.planner, "extension": args.extension}
     if args.angles is not None:
         kw["angles_deg"] = args.angles
     result = planner.plan(scenario, PlannerConfig(**kw))
-    if args.out:
-        planner.save_plan(result, args.out)
-    print(f"{result.planner}: {len(result.waypoints)} waypoints, {result.length_m:.1f} m",
-          file=sys.stdout)
+    png = None
+    if plot is not None:
+        from .plot import render_png
+
+        png = render_png(scenario, result, show_planes=args.planes)
+    # write only once everything is computed, so that a failure leaves no file behind
+    if out is not None:
+        planner.save_plan(result, out)
+    if png is not None:
+        from planner.io import write_bytes_atomic
+
+        write_bytes_atomic(plot, png)
+    st = result.stats
+    print(f"{result.planner}: {len(result.waypoints)} waypoints, {result.length_m:.1f} m, "
+          f"{st['time_s'] * 1e3:.1f} ms, {st.get('iterations', 0)} iterations, "
+          f"{st.get('planes_tried', 0)} planes; verified, closest obstacle "
+          f"{st['min_obstacle_distance_m']:.2f} m" + (f"; wrote {out}" if out else "")
+          + (f", {plot}" if plot else ""), file=sys.stdout)
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from planner import benchmark
+
+    out = _writable(args.json_out, "--json") if args.json_out else None
+    if args.runs < 1:
+        raise ScenarioError(f"--runs: must be >= 1, got {args.runs}")
+    results: dict = {"machine": benchmark.machine_info()}
+    if args.suite in ("table2", "all"):
+        t2 = benchmark.table2(sizes=args.sizes, runs=args.runs, seed=args.seed, kind=args.kind)
+        results["table2"] = t2
+        print(benchmark.format_table2(t2))
+    if args.suite in ("manhattan", "all"):
+        from .bench_city import manhattan_path
+
+        m = benchmark.city(manhattan_path())
+        results["manhattan"] = m
+        print(benchmark.format_city(m))
+    if args.suite in ("upload", "all"):
+        from .bench_upload import format_upload_table, run_upload_benchmark
+
+        rows = [run_upload_benchmark(n_items=100, loss=loss, repeats=10, flavour=flavour)
+                for flavour in ("ardupilot", "px4") for loss in (0.0, 0.2)]
+        results["upload"] = rows
+        print(format_upload_table(rows))
+    if out is not None:
+        planner.io.write_json_atomic(out, results)
+        print(f"wrote {out}")
     return 0

@@ -1,0 +1,20 @@
+"""Where the benchmarks find the shared Manhattan data set."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from planner import ScenarioError
+
+_DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / \
+    "osm-manhattan-ues" / "scenario.json"
+
+
+def manhattan_path() -> Path:
+    """``$BLOVL_MANHATTAN`` or ``../shared/data/osm-manhattan-ues/scenario.json`` beside the
+    checkout."""
+    p = Path(os.environ.get("BLOVL_MANHATTAN", _DEFAULT))
+    if not p.exists():
+        raise ScenarioError(f"Manhattan scenario not found at {p}; set BLOVL_MANHATTAN")
+    return p
