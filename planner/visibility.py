@@ -389,37 +389,51 @@ def shortest_path(polygons: Sequence, s: np.ndarray, t: np.ndarray) -> np.ndarra
     return p
 
 
-def _components(polys: np.ndarray) -> np.ndarray:
-    """Component label of each polygon under 'touches or overlaps'."""
+def _components(polys: np.ndarray, bounds: np.ndarray | None = None) -> np.ndarray:
+    """Component label of each polygon under 'touches or overlaps', transitively."""
     n = len(polys)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    tree = shapely.STRtree(polys)
-    i, j = tree.query(polys, predicate="intersects")
+    if n <= 600:
+        # bounding boxes first (numpy), then the exact test on the overlapping pairs only
+        b = shapely.bounds(polys) if bounds is None else bounds
+        i, j = np.nonzero(np.triu((b[:, None, 0] <= b[None, :, 2]) & (b[:, None, 2] >= b[None, :, 0])
+                                  & (b[:, None, 1] <= b[None, :, 3])
+                                  & (b[:, None, 3] >= b[None, :, 1]), 1))
+        if len(i):
+            hit = shapely.intersects(polys[i], polys[j])
+            i, j = i[hit], j[hit]
+    else:
+        tree = shapely.STRtree(polys)
+        i, j = tree.query(polys, predicate="intersects")
+    if len(i) == 0:
+        return np.arange(n)
     mat = csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     _, labels = connected_components(mat, directed=False)
     return labels
 
 
 def _merge(polys: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
-    """Union each group of touching/overlapping polygons into one polygon without holes."""
+    """Union each group of touching/overlapping polygons into one polygon without holes.
+
+    Polygons alone in their group are returned as they are (they have no holes)."""
     if len(polys) == 0:
         return polys
     if labels is None:
         labels = _components(polys)
-    order = np.argsort(labels, kind="stable")
-    lab = labels[order]
-    cut = np.r_[0, np.nonzero(lab[1:] != lab[:-1])[0] + 1, len(lab)]
-    out = []
-    for a, b in zip(cut[:-1], cut[1:]):
-        members = polys[order[a:b]]
-        if len(members) == 1:
-            geom = members[0]
-        else:
-            geom = shapely.union_all(members)
-        for part in shapely.get_parts(geom):
-            if shapely.get_type_id(part) == 3 and part.area > 0:
-                out.append(shapely.Polygon(part.exterior))
+    counts = np.bincount(labels)
+    single = counts[labels] == 1
+    out = list(polys[single])
+    multi = np.nonzero(~single)[0]
+    if len(multi):
+        order = multi[np.argsort(labels[multi], kind="stable")]
+        lab = labels[order]
+        cut = np.r_[0, np.nonzero(lab[1:] != lab[:-1])[0] + 1, len(lab)]
+        for a, b in zip(cut[:-1], cut[1:]):
+            geom = shapely.union_all(polys[order[a:b]])
+            for part in shapely.get_parts(geom):
+                if shapely.get_type_id(part) == 3 and part.area > 0:
+                    out.append(shapely.Polygon(part.exterior))
     return np.array(out, dtype=object)
 
 
@@ -463,7 +477,7 @@ class PlaneWorld:
     def labels(self) -> np.ndarray:
         """Group of each section under 'touches or overlaps, transitively'."""
         if self._labels is None:
-            self._labels = _components(self.atoms.polygons)
+            self._labels = _components(self.atoms.polygons, self.atoms.pbox)
         return self._labels
 
     def crossed(self, s: np.ndarray, t: np.ndarray) -> frozenset:
