@@ -92,7 +92,7 @@ class Flavour:
                 return mode
         return None
 
-    def mode_from_command(self, param2: float, param3: float) -> Mode | None:
+    def mode_from_command(self, param2: int, param3: int) -> Mode | None:
         """The mode MAV_CMD_DO_SET_MODE asks for (param2 custom mode; PX4: param2 main, param3 sub)."""
         if self.name == "px4":
             return self.mode_by_custom(_px4_mode(int(param2), int(param3)))
