@@ -127,37 +127,59 @@ class TransferConfig:
 
 
 class RttEstimator:
-    """Round-trip time of a link, shared by the transfers on that link.
+    """Round-trip times of a link, shared by the transfers on that link.
 
-    The timeout is ``3 *`` the shortest of the last ``window`` round trips, within
-    ``[min_timeout_s, max_timeout_s]``. Not the mean and deviation of RFC 6298: a vehicle also
-    re-requests on its own timer (PX4 every 250 ms, ArduPilot every second), and the answer to
-    such a re-request looks like a slow answer to our single transmission, which Karn's rule
-    cannot spot. Once timeouts are longer than the vehicle's period, every loss is repaired by
-    the vehicle and every sample is such a one; the shortest sample is never one of them.
+    Two kinds of exchange, two estimates:
+
+    - Where we ask and the vehicle answers (download, clear, set current, the first COUNT), a
+      sample is clean, and the timeout is ``srtt + 4 * rttvar`` (RFC 6298), so jitter and
+      reordering do not cause spurious repeats, which a strict vehicle (PX4 ends a download on
+      an out-of-order request) does not forgive.
+    - Where the vehicle asks (the items of an upload), it also re-requests on its own timer
+      (PX4 every 250 ms, ArduPilot every second), and the answer to such a re-request looks like
+      a slow answer to our single transmission, which Karn's rule cannot spot; once timeouts
+      exceed the vehicle's period every sample is such a one. There the timeout is 3 times the
+      shortest of the last ``window`` samples, which is never one of those. A spurious repeat
+      of an item costs nothing: vehicles drop or refuse an item they did not ask for.
+
+    Both are kept within ``[min_timeout_s, max_timeout_s]``.
     """
 
     def __init__(self, config: TransferConfig | None = None, *, window: int = 16) -> None:
         self.config = config or TransferConfig()
-        self._samples: deque[float] = deque(maxlen=window)
+        self._recent: deque[float] = deque(maxlen=window)
+        self.srtt_s: float | None = None
+        self.rttvar_s = 0.0
         self.samples = 0
 
-    def sample(self, rtt_s: float) -> None:
-        if math.isfinite(rtt_s) and rtt_s >= 0:
-            self._samples.append(float(rtt_s))
-            self.samples += 1
+    def sample(self, rtt_s: float, *, clean: bool) -> None:
+        """One round trip; ``clean``: the vehicle answers only when asked (see above)."""
+        if not (math.isfinite(rtt_s) and rtt_s >= 0):
+            return
+        self._recent.append(float(rtt_s))
+        self.samples += 1
+        if clean:
+            if self.srtt_s is None:
+                self.srtt_s, self.rttvar_s = rtt_s, rtt_s / 2
+            else:
+                self.rttvar_s = 0.75 * self.rttvar_s + 0.25 * abs(self.srtt_s - rtt_s)
+                self.srtt_s = 0.875 * self.srtt_s + 0.125 * rtt_s
 
     @property
     def min_s(self) -> float | None:
-        return min(self._samples) if self._samples else None
+        return min(self._recent) if self._recent else None
 
-    def timeout_s(self, attempt: int = 0) -> float:
+    def timeout_s(self, attempt: int = 0, *, vehicle_driven: bool = False) -> float:
         """Timeout of the ``attempt``-th transmission of a step (0 = the first)."""
         c = self.config
-        if not c.adaptive or not self._samples:
+        if not c.adaptive or (vehicle_driven and not self._recent) or \
+                (not vehicle_driven and self.srtt_s is None):
             base = c.timeout_s
+        elif vehicle_driven:
+            base = 3 * min(self._recent)
         else:
-            base = min(max(3 * min(self._samples), c.min_timeout_s), c.max_timeout_s)
+            base = self.srtt_s + 4 * self.rttvar_s
+        base = min(max(base, c.min_timeout_s), c.max_timeout_s) if c.adaptive else base
         # The first retry comes quickly (a single lost message is the common case); from then
         # on the timeout doubles, so a step that fails has waited long enough to mean it.
         factor = 1 if (attempt < 2 or not c.backoff) else 2 ** (attempt - 1)
@@ -414,8 +436,13 @@ class MissionTransfer:
             return False
         return True
 
+    def _vehicle_driven(self) -> bool:
+        # In an upload the vehicle asks, and re-asks on its own timer (see RttEstimator).
+        return self.operation == "upload"
+
     def _arm_timer(self, now_s: float) -> None:
-        self.deadline_s = now_s + self.rtt.timeout_s(self._retries)
+        self.deadline_s = now_s + self.rtt.timeout_s(self._retries,
+                                                     vehicle_driven=self._vehicle_driven())
 
     def _send_first(self, now_s: float, msg: Message) -> list[Message]:
         """Send the first transmission of a new step."""
@@ -427,16 +454,20 @@ class MissionTransfer:
         return [msg]
 
     def _retry(self, now_s: float, make: Callable[[], Message], step: str,
-               why: str) -> list[Message]:
-        """Retransmit (``make()`` builds the message after the counters moved), or give up."""
+               why: str, *, result: int | None = None) -> list[Message]:
+        """Retransmit (``make()`` builds the message after the counters moved), or give up.
+
+        ``result``: the retry answers an error code of the vehicle; giving up then is a
+        TransferRejected with that code, not a timeout.
+        """
         if self._retries >= self.config.max_retries:
             give_up_s = self._step_started_s + self.config.min_step_s
             if now_s < give_up_s and why == "timeout":
                 self.deadline_s = give_up_s  # no more copies; wait for the vehicle's own retry
                 return []
-            self._fail(TransferTimeout,
-                       f"{why}: no progress after {self._retries} retries "
-                       f"({now_s - self._step_started_s:.2f} s)", step=step)
+            kind = TransferTimeout if result is None else TransferRejected
+            self._fail(kind, f"{why}: no progress after {self._retries} retries "
+                       f"({now_s - self._step_started_s:.2f} s)", step=step, result=result)
             return []
         self._retries += 1
         self.retries_total += 1
@@ -448,7 +479,7 @@ class MissionTransfer:
     def _measured(self, now_s: float) -> None:
         # Karn: a reply to a retransmitted message could answer any of its copies.
         if self._sent_count == 1 and self._sent_at_s is not None:
-            self.rtt.sample(now_s - self._sent_at_s)
+            self.rtt.sample(now_s - self._sent_at_s, clean=not self._vehicle_driven())
 
     def _fail(self, kind: type[TransferError], detail: str, *, step: str,
               result: int | None = None) -> None:
@@ -479,8 +510,7 @@ class MissionTransfer:
         if self.state is State.UPLOAD_COUNT:
             return "count"
         if self.state is State.UPLOAD_ITEMS:
-            if self._last_sent == len(self._items) - 1 and \
-                    len(self._requested) == len(self._items):
+            if len(self._sent) == len(self._items):
                 return "final ack"
             return f"item {self._last_sent}"
         if self.state is State.DOWNLOAD_LIST:
@@ -556,12 +586,13 @@ class MissionTransfer:
                     mission_type=self.mission_type), now_s)
             log.debug("%s: vehicle answered INVALID_SEQUENCE at %s (not fatal)", self.what, step)
             return []
-        if step == "final ack" and self._last_resent:
-            # An error after we repeated the last item: the first copy may have completed the
-            # upload (its ACK lost) and this answers the repeat. Only a download can tell.
+        if step == "final ack":
+            # Every item went out. An error now may answer a late or repeated copy of an item
+            # after the upload completed (its ACCEPTED lost or still on its way), or reject the
+            # last item. Only a download can tell which.
             self.final_ack_uncertain = True
-            self._fail(TransferRejected, f"the vehicle answered {result_name(ack.type)} to a "
-                       "repeated last item; its final ACK was lost", step=step, result=ack.type)
+            self._fail(TransferRejected, f"the vehicle answered {result_name(ack.type)} after "
+                       "the last item", step=step, result=ack.type)
             return []
         if ack.type == MissionResult.OPERATION_CANCELLED:
             self._fail(TransferCancelled, "the vehicle cancelled the upload "
@@ -627,17 +658,23 @@ class MissionTransfer:
         return self._send_first(now_s, self._request_msg(expected + 1))
 
     def _download_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+        # An ACK carries no sequence number, so one that arrives during a download may answer
+        # something else: a late copy of an item of the upload before it, say. An error is
+        # therefore answered by asking again, as a retry; a vehicle that means it says it
+        # every time, and the download fails with its code once the retries are used up.
         step = self._step()
         if ack.type == MissionResult.OPERATION_CANCELLED:
             self._fail(TransferCancelled, "the vehicle cancelled the download", step=step,
                        result=ack.type)
-        elif ack.type == MissionResult.ACCEPTED:
+            return []
+        if ack.type == MissionResult.ACCEPTED:
             log.debug("%s: ignoring an ACCEPTED ACK during a download", self.what)
             return []
-        else:
-            self._fail(TransferRejected, f"vehicle answered {result_name(ack.type)}", step=step,
-                       result=ack.type)
-        return []
+        k = len(self._received)
+        make = self._list_msg if self.state is State.DOWNLOAD_LIST else (
+            lambda: self._request_msg(k))
+        return self._retry(now_s, make, step, f"vehicle answered {result_name(ack.type)}",
+                           result=ack.type)
 
     def _list_msg(self) -> MissionRequestList:
         return MissionRequestList(target_system=self.target_system,

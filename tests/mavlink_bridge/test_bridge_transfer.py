@@ -7,8 +7,6 @@ ArduPilot's INVALID_SEQUENCE, cancel, download duplicates, clear and set current
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from mavlink_bridge.errors import (
@@ -247,12 +245,13 @@ def test_final_ack_lost_is_marked_uncertain_not_success():
     assert isinstance(t2.error, TransferTimeout) and t2.final_ack_uncertain
 
 
-def test_an_error_ack_to_the_first_copy_of_the_last_item_is_a_rejection():
+def test_an_error_ack_after_the_last_item_leaves_the_verdict_to_a_download():
     t, _ = up(2)
     t.receive(req(0), now_s=0.0)
     t.receive(req(1), now_s=0.01)
     t.receive(ack(MissionResult.INVALID_PARAM7), now_s=0.02)
-    assert isinstance(t.error, TransferRejected) and not t.final_ack_uncertain
+    assert isinstance(t.error, TransferRejected) and t.final_ack_uncertain
+    assert "MAV_MISSION_INVALID_PARAM7" in str(t.error) and t.error.step == "final ack"
 
 
 def test_unrelated_and_misaddressed_messages_are_ignored():
@@ -388,10 +387,24 @@ def test_download_count_that_changes_is_a_protocol_error():
     assert isinstance(t.error, RemoteProtocolError)
 
 
-def test_download_error_ack_and_cancel():
+def test_download_error_ack_is_retried_then_fails_with_its_code():
     t, _ = down()
-    t.receive(ack(MissionResult.DENIED), now_s=0.1)
+    # a late ACK (of an earlier transfer, say) is answered by asking again
+    assert t.receive(ack(MissionResult.ERROR), now_s=0.1) == [
+        MissionRequestList(**VEHICLE, mission_type=0)]
+    t.receive(count(1), now_s=0.2)
+    t.receive(item_msg(0), now_s=0.3)
+    assert t.ok
+    # a vehicle that refuses every time
+    t, _ = down()
+    for k in range(5):
+        assert t.receive(ack(MissionResult.DENIED), now_s=0.1 + k / 100)
+    assert t.receive(ack(MissionResult.DENIED), now_s=0.2) == []
     assert isinstance(t.error, TransferRejected) and "MAV_MISSION_DENIED" in str(t.error)
+    assert t.error.result == MissionResult.DENIED and t.error.step == "list"
+
+
+def test_download_cancel():
     t, _ = down()
     t.receive(count(2), now_s=0.0)
     assert t.cancel(0.1) == [MissionAck(**VEHICLE, type=15)]
@@ -460,14 +473,23 @@ def test_timeout_adapts_to_the_shortest_round_trip_and_backs_off():
     cfg = TransferConfig(timeout_s=0.5, min_timeout_s=0.01, max_timeout_s=1.5)
     rtt = RttEstimator(cfg)
     assert rtt.timeout_s() == 0.5
-    for s in (0.3, 0.02, 0.25, 0.021):  # two answers to re-requests among quick ones
-        rtt.sample(s)
-    assert rtt.timeout_s() == pytest.approx(0.06)
-    assert [round(rtt.timeout_s(k), 3) for k in range(6)] == [0.06, 0.06, 0.12, 0.24, 0.48,
-                                                                0.96]
-    rtt.sample(0.0001)
-    assert rtt.timeout_s() == 0.01
-    assert not math.isnan(rtt.timeout_s(10)) and rtt.timeout_s(10) <= 1.5
+    for s in (0.3, 0.02, 0.25, 0.021):  # two answers to the vehicle's own re-requests
+        rtt.sample(s, clean=False)
+    assert rtt.timeout_s(vehicle_driven=True) == pytest.approx(0.06)
+    assert [round(rtt.timeout_s(k, vehicle_driven=True), 3) for k in range(6)] == [
+        0.06, 0.06, 0.12, 0.24, 0.48, 0.96]
+    rtt.sample(0.0001, clean=False)
+    assert rtt.timeout_s(vehicle_driven=True) == 0.01
+    assert rtt.timeout_s(10) <= 1.5
+    assert rtt.timeout_s() == 0.5  # no clean sample yet for the exchanges we drive
+
+
+def test_timeout_of_exchanges_we_drive_covers_the_jitter():
+    rtt = RttEstimator(TransferConfig(min_timeout_s=0.01))
+    for s in [0.005, 0.005, 0.06, 0.005, 0.08, 0.005, 0.005, 0.07]:
+        rtt.sample(s, clean=True)
+    assert rtt.timeout_s() > 0.08            # srtt + 4 rttvar
+    assert rtt.timeout_s(vehicle_driven=True) == pytest.approx(0.015)
 
 
 def test_upload_measures_the_link():

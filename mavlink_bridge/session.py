@@ -1,0 +1,237 @@
+"""The thin driver between a :class:`~mavlink_bridge.link.Link` and the transfer state machines,
+and the verified upload built on it.
+
+``Session.upload_verified`` is the operation users rely on: upload, then download the mission back
+and compare it item by item (:mod:`mavlink_bridge.verify`). It ends verified or raises
+:class:`~mavlink_bridge.errors.UploadError`, whose message says whether the vehicle's previous
+mission may be damaged. A transfer that times out (a lossy link) is tried again, up to
+``attempts`` times; a vehicle that rejects the mission is not asked twice.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from .errors import TransferCancelled, TransferError, TransferTimeout, UploadError, VerifyMismatch
+from .link import Link, Vehicle
+from .protocol import MavAutopilot, MissionItem, MissionResult, MissionType, StatusText
+from .transfer import MISSION_TYPE_NAMES, MissionTransfer, RttEstimator, TransferConfig
+from .verify import mission_differences
+
+__all__ = ["Session", "UploadReport", "damage_note"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class UploadReport:
+    """What a verified upload took."""
+
+    mission_type: int
+    count: int
+    attempts: int
+    retries: int
+    elapsed_s: float
+    final_ack_lost: bool = False
+
+
+def damage_note(flavour: str, *, stage: str) -> tuple[str, bool]:
+    """The sentence on the vehicle's previous mission after a failure at ``stage``, and whether
+    that mission may be damaged.
+
+    ``stage``: "upload" (the upload failed), "uncertain" (every item went out, the ending is
+    unclear and could not be checked), "verify-download" (the upload was accepted, the check
+    failed), "verify" (the mission read back differs).
+    """
+    if stage == "verify-download":
+        return ("the vehicle accepted the new mission, but it could not be read back to check "
+                "it: do not fly it unchecked"), True
+    if stage == "verify":
+        return ("the vehicle now holds a mission that differs from the one sent: do not fly it; "
+                "upload again or clear it"), True
+    if flavour == "px4" and stage == "upload":
+        return ("the vehicle keeps its previous mission (PX4 replaces it only when an upload "
+                "completes)"), False
+    if flavour == "px4":
+        return ("the vehicle holds either its previous mission or the new one, unverified"), True
+    return ("the vehicle's previous mission may be damaged (ArduPilot replaces it item by item "
+            "during an upload): upload again or clear it"), True
+
+
+def _retriable(exc: TransferError) -> bool:
+    if isinstance(exc, TransferTimeout):
+        return True
+    # ArduPilot cancels an upload itself after 8 s without items: a link problem, not a verdict.
+    return isinstance(exc, TransferCancelled) and exc.result == MissionResult.OPERATION_CANCELLED
+
+
+class Session:
+    """Runs transfers against ``vehicle`` over ``link``; shares one RTT estimate among them.
+
+    Parameters
+    ----------
+    link : an open :class:`Link` (a companion's sysid already set to the vehicle's).
+    vehicle : the autopilot, from :func:`~mavlink_bridge.link.wait_for_autopilot`.
+    config : the transfers' timing (:class:`~mavlink_bridge.transfer.TransferConfig`).
+    on_progress : called with (operation, mission_type, done, total).
+    """
+
+    def __init__(self, link: Link, vehicle: Vehicle, *, config: TransferConfig | None = None,
+                 on_progress: Callable[[str, int, int, int], None] | None = None) -> None:
+        self.link = link
+        self.vehicle = vehicle
+        self.config = config or TransferConfig()
+        self.rtt = RttEstimator(self.config)
+        self.clock = link.clock
+        self.on_progress = on_progress
+        #: Retransmissions made by all transfers run so far.
+        self.retries_total = 0
+
+    def _kw(self, operation: str, mission_type: int) -> dict:
+        cb = None
+        if self.on_progress is not None:
+            op, cbf = operation, self.on_progress
+
+            def cb(done: int, total: int) -> None:
+                cbf(op, mission_type, done, total)
+        return {"target_system": self.vehicle.system,
+                "target_component": self.vehicle.component, "rtt": self.rtt,
+                "config": self.config, "own_system": self.link.codec.system,
+                "own_component": self.link.codec.component, "on_progress": cb}
+
+    def _upload_kw(self, mission_type: int) -> dict:
+        # PX4 drops items it did not ask for, so sending ahead is safe there (see
+        # MissionTransfer.send_ahead); other vehicles are not assumed to.
+        return {**self._kw("upload", mission_type),
+                "send_ahead": self.vehicle.autopilot == MavAutopilot.PX4}
+
+    def run(self, transfer: MissionTransfer) -> MissionTransfer:
+        """Drive ``transfer`` to its end; raise its error if it failed."""
+        link, clock = self.link, self.clock
+        try:
+            link.send_all(transfer.start(clock()))
+            while not transfer.done:
+                wait = min(transfer.deadline_s - clock(), 1.0)
+                for r in link.recv(max(0.0, wait)):
+                    if (r.src_system, r.src_component) != (self.vehicle.system,
+                                                           self.vehicle.component):
+                        continue
+                    if isinstance(r.msg, StatusText):
+                        log.info("vehicle: %s", r.msg.text)
+                    link.send_all(transfer.receive(r.msg, now_s=clock()))
+                    if transfer.done:
+                        break
+                link.send_all(transfer.poll(clock()))
+                link.heartbeat_if_due()
+        except KeyboardInterrupt:
+            link.send_all(transfer.cancel(clock()))
+            raise
+        finally:
+            self.retries_total += transfer.retries_total
+        if transfer.error is not None:
+            raise transfer.error
+        return transfer
+
+    # -- the four operations --------------------------------------------------------------
+
+    def upload(self, items: Sequence[MissionItem], *, mission_type: int | None = None
+               ) -> MissionTransfer:
+        mt = items[0].mission_type if items and mission_type is None else (
+            mission_type or MissionType.MISSION)
+        return self.run(MissionTransfer.upload(items, mission_type=mt, **self._upload_kw(mt)))
+
+    def download(self, *, mission_type: int = MissionType.MISSION,
+                 attempts: int = 1) -> list[MissionItem]:
+        for attempt in range(1, attempts + 1):
+            t = MissionTransfer.download(mission_type=mission_type,
+                                         **self._kw("download", mission_type))
+            try:
+                return self.run(t).items
+            except TransferError as exc:
+                if attempt < attempts and _retriable(exc):
+                    log.warning("%s; trying again (%d of %d)", exc, attempt + 1, attempts)
+                    continue
+                raise
+        raise AssertionError("unreachable")
+
+    def clear(self, *, mission_type: int = MissionType.MISSION) -> None:
+        self.run(MissionTransfer.clear(mission_type=mission_type,
+                                       **self._kw("clear", mission_type)))
+
+    def set_current(self, seq: int, *, count: int | None = None) -> None:
+        """Make mission item ``seq`` current (ArduPilot takes 0, home, as the first real item)."""
+        expect = 1 if (seq == 0 and self.vehicle.flavour == "ardupilot") else seq
+        self.run(MissionTransfer.set_current(seq, count=count, expect_seq=expect,
+                                             **self._kw("set_current", 0)))
+
+    # -- verified upload ------------------------------------------------------------------
+
+    def upload_verified(self, items: Sequence[MissionItem], *, mission_type: int | None = None,
+                        flavour: str | None = None, attempts: int = 3) -> UploadReport:
+        """Upload ``items``, download them back and compare; see the module docstring.
+
+        Raises UploadError (its ``__cause__`` the transfer error or VerifyMismatch).
+        """
+        items = list(items)
+        mt = items[0].mission_type if items and mission_type is None else int(
+            mission_type or MissionType.MISSION)
+        flavour = flavour or self.vehicle.flavour
+        attempts = max(1, int(attempts))
+        what = f"{MISSION_TYPE_NAMES.get(mt, mt)} upload of {len(items)} items"
+        start = self.clock()
+        retries_before = self.retries_total
+        earlier: list[str] = []
+
+        def failed(text: str, stage: str, cause: BaseException) -> UploadError:
+            note, damaged = damage_note(flavour, stage=stage)
+            tried = f" (attempt {attempt} of {attempts}; {'; '.join(earlier)})" if earlier else ""
+            err = UploadError(f"{text}{tried}; {note}", mission_may_be_damaged=damaged)
+            err.__cause__ = cause
+            return err
+
+        for attempt in range(1, attempts + 1):
+            last = attempt == attempts
+            up = MissionTransfer.upload(items, mission_type=mt, **self._upload_kw(mt))
+            end_error: TransferError | None = None
+            try:
+                self.run(up)
+            except TransferError as exc:
+                if not up.final_ack_uncertain:
+                    if not last and _retriable(exc):
+                        log.warning("%s; uploading again (attempt %d of %d)", exc, attempt + 1,
+                                    attempts)
+                        earlier.append(f"attempt {attempt} failed at {exc.step}")
+                        continue
+                    raise failed(str(exc), "upload", exc) from exc
+                # Every item went out but the ending is unclear: let the download decide.
+                end_error = exc
+                log.warning("%s; reading the mission back to see whether it arrived", exc)
+            try:
+                got = self.download(mission_type=mt, attempts=attempts)
+            except TransferError as exc:
+                raise failed(f"{what}: the verification download failed: {exc}",
+                             "uncertain" if end_error else "verify-download", exc) from exc
+            diffs = mission_differences(items, got, flavour=flavour)
+            if not diffs:
+                elapsed = self.clock() - start
+                retries = self.retries_total - retries_before
+                log.info("%s verified in %.3f s (%d attempt(s), %d retries)", what, elapsed,
+                         attempt, retries)
+                return UploadReport(mission_type=mt, count=len(items), attempts=attempt,
+                                    retries=retries, elapsed_s=elapsed,
+                                    final_ack_lost=end_error is not None)
+            mismatch = VerifyMismatch(
+                f"{what}: the mission read back differs in {len(diffs)} place(s): "
+                + "; ".join(diffs[:3]), differences=tuple(diffs))
+            if end_error is not None:
+                # The vehicle ended the upload with an error and does not hold the mission.
+                if not last:
+                    log.warning("%s, and %s; uploading again", end_error, diffs[0])
+                    earlier.append(f"attempt {attempt} failed at {end_error.step}")
+                    continue
+                raise failed(f"{end_error}, and the mission read back differs ({diffs[0]})",
+                             "upload", mismatch) from mismatch
+            raise failed(str(mismatch), "verify", mismatch) from mismatch
+        raise AssertionError("unreachable")

@@ -1,0 +1,211 @@
+"""The link layer: codec round trips through bytes, signing, URLs, and a real UDP link."""
+
+from __future__ import annotations
+
+import math
+import socket
+import threading
+import time
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+
+from mavlink_bridge.errors import LinkError, LinkURLError
+from mavlink_bridge.link import (
+    Codec,
+    Endpoint,
+    Identity,
+    Link,
+    flavour_of,
+    parse_signing_key,
+    parse_url,
+    wait_for_autopilot,
+)
+from mavlink_bridge.protocol import (
+    CommandAck,
+    CommandLong,
+    Heartbeat,
+    MavAutopilot,
+    MavType,
+    MissionAck,
+    MissionClearAll,
+    MissionCount,
+    MissionCurrent,
+    MissionItem,
+    MissionItemInt,
+    MissionRequest,
+    MissionRequestList,
+    MissionSetCurrent,
+    StatusText,
+    Unknown,
+)
+
+ITEM = MissionItem(seq=3, frame=6, command=16, current=1, autocontinue=1, param1=1.5,
+                   param2=2.0, param3=0.0, param4=math.nan, x=473977420, y=-85455940, z=20.25,
+                   mission_type=1)
+
+MESSAGES = [
+    Heartbeat(type=MavType.ONBOARD_CONTROLLER, autopilot=MavAutopilot.INVALID, system_status=4),
+    MissionCount(target_system=1, target_component=1, count=300, mission_type=2),
+    MissionRequest(target_system=245, target_component=191, seq=7, mission_type=1),
+    MissionRequest(target_system=245, target_component=191, seq=7, legacy=True),
+    MissionItemInt(target_system=1, target_component=1, item=ITEM),
+    MissionAck(target_system=1, target_component=1, type=13, mission_type=1),
+    MissionRequestList(target_system=1, target_component=1, mission_type=2),
+    MissionClearAll(target_system=1, target_component=1, mission_type=255),
+    MissionCurrent(seq=4, total=9, mission_state=2),
+    MissionSetCurrent(target_system=1, target_component=1, seq=4),
+    CommandLong(target_system=1, target_component=1, command=224, confirmation=2,
+                params=(4.0, 0, 0, 0, 0, 0, 0)),
+    CommandAck(command=224, result=0, target_system=245, target_component=191),
+    StatusText(severity=6, text="Flight plan received"),
+]
+
+
+@pytest.mark.parametrize("msg", MESSAGES, ids=lambda m: type(m).__name__)
+def test_codec_round_trip_through_mavlink2_bytes(msg):
+    tx, rx = Codec(245, 191), Codec(1, 1)
+    data = tx.encode(msg)
+    assert data[0] == 0xFD  # MAVLink 2
+    (got,) = rx.decode(data)
+    assert (got.src_system, got.src_component) == (245, 191)
+    assert got.msg == msg
+
+
+def test_legacy_mission_item_is_read_as_degE7_rounded():
+    raw = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    m = mavlink2.MAVLink_mission_item_message(245, 191, 2, 3, 16, 0, 1, 0, 0, 0, 0,
+                                              47.3977421, 8.5455939, 30.0, 0)
+    (got,) = Codec(245, 191).decode(m.pack(raw))
+    assert got.msg.legacy and got.msg.item.frame == 3
+    # float32 keeps about 7 digits: the nearest degE7 to what was sent, not a truncation
+    assert abs(got.msg.item.x - 473977421) <= 20 and abs(got.msg.item.y - 85455939) <= 5
+
+
+def test_unknown_messages_and_garbage():
+    raw = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    m = mavlink2.MAVLink_system_time_message(1, 2)
+    rx = Codec(245, 191)
+    (got,) = rx.decode(m.pack(raw))
+    assert got.msg == Unknown(name="SYSTEM_TIME")
+    assert rx.decode(b"\x00\x01garbage\xfd\x09") == []
+
+
+def test_signing():
+    key = parse_signing_key("correct horse battery staple")
+    assert len(key) == 32
+    signed = Codec(1, 1, signing_key=key)
+    data = signed.encode(MESSAGES[1])
+    assert data[2] & 0x01  # the signed flag
+    assert Codec(245, 191, signing_key=key).decode(data)[0].msg == MESSAGES[1]
+    assert Codec(245, 191, signing_key=parse_signing_key("wrong")).decode(data) == []
+    unsigned = Codec(1, 1).encode(MESSAGES[1])
+    assert Codec(245, 191, signing_key=key).decode(unsigned) == []
+    assert Codec(245, 191, signing_key=key, allow_unsigned=True).decode(unsigned)
+    hexkey = "00" * 31 + "ff"
+    assert parse_signing_key(hexkey) == bytes(31) + b"\xff"
+    with pytest.raises(LinkURLError):
+        parse_signing_key("")
+
+
+@pytest.mark.parametrize("url, ep", [
+    ("udpin:127.0.0.1:14550", Endpoint(kind="udpin", host="127.0.0.1", port=14550)),
+    ("udpin://0.0.0.0:14540", Endpoint(kind="udpin", host="0.0.0.0", port=14540)),
+    ("udpout:192.168.1.5:14555", Endpoint(kind="udpout", host="192.168.1.5", port=14555)),
+    ("udp:127.0.0.1:14550", Endpoint(kind="udpin", host="127.0.0.1", port=14550)),
+    ("tcp:localhost:5760", Endpoint(kind="tcp", host="localhost", port=5760)),
+    ("serial:/dev/ttyACM0:921600", Endpoint(kind="serial", device="/dev/ttyACM0", baud=921600)),
+    ("/dev/ttyUSB0", Endpoint(kind="serial", device="/dev/ttyUSB0", baud=57600)),
+    ("COM3:115200", Endpoint(kind="serial", device="COM3", baud=115200)),
+])
+def test_parse_url(url, ep):
+    assert parse_url(url) == ep
+
+
+@pytest.mark.parametrize("url, match", [
+    ("", "empty"), ("udpin:14550", "HOST:PORT"), ("udpin:127.0.0.1:99999", "99999"),
+    ("tcp:host:port", "'port'"), ("http://x:1", "unknown kind 'http'"),
+    ("mission.tlog", "unknown kind"),
+])
+def test_parse_url_errors_name_the_value(url, match):
+    with pytest.raises(LinkURLError, match=match):
+        parse_url(url)
+
+
+def test_serial_baud_default_comes_from_the_caller():
+    assert parse_url("/dev/ttyS1", baud=115200).baud == 115200
+
+
+def test_flavour_of():
+    assert flavour_of(MavAutopilot.ARDUPILOTMEGA) == "ardupilot"
+    assert flavour_of(MavAutopilot.PX4) == "px4"
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.network
+def test_udp_link_finds_the_autopilot_and_takes_its_sysid():
+    port = free_udp_port()
+    link = Link(parse_url(f"udpin:127.0.0.1:{port}"), identity=Identity.companion())
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.settimeout(2.0)
+    stop = threading.Event()
+    heard: list = []
+
+    def vehicle():
+        gcs = Codec(255, 190)
+        other = Codec(7, 191)
+        ap = Codec(42, 1)
+        while not stop.is_set():
+            # a GCS, a companion (autopilot INVALID) and then the autopilot
+            for c, hb in ((gcs, Heartbeat(type=MavType.GCS, autopilot=MavAutopilot.INVALID)),
+                          (other, Heartbeat(type=MavType.ONBOARD_CONTROLLER,
+                                            autopilot=MavAutopilot.INVALID)),
+                          (ap, Heartbeat(type=MavType.QUADROTOR,
+                                         autopilot=MavAutopilot.ARDUPILOTMEGA))):
+                peer.sendto(c.encode(hb), ("127.0.0.1", port))
+            try:
+                data, _ = peer.recvfrom(2048)
+                heard.extend(Codec(42, 1).decode(data))
+            except OSError:
+                pass
+            time.sleep(0.05)
+
+    th = threading.Thread(target=vehicle, daemon=True)
+    th.start()
+    try:
+        v = wait_for_autopilot(link, timeout_s=5.0)
+        assert (v.system, v.component, v.flavour) == (42, 1, "ardupilot")
+        assert link.codec.system == 42 and link.codec.component == 191
+        link.heartbeat()
+        deadline = time.monotonic() + 3
+        while time.monotonic() < deadline and not any(
+                r.src_system == 42 and r.src_component == 191 for r in heard):
+            time.sleep(0.05)
+        ours = [r for r in heard if (r.src_system, r.src_component) == (42, 191)]
+        assert ours and ours[-1].msg.type == MavType.ONBOARD_CONTROLLER
+        assert ours[-1].msg.autopilot == MavAutopilot.INVALID
+    finally:
+        stop.set()
+        th.join(2)
+        peer.close()
+        link.close()
+
+
+@pytest.mark.network
+def test_no_autopilot_is_a_link_error_in_bounded_time():
+    port = free_udp_port()
+    with Link(parse_url(f"udpin:127.0.0.1:{port}")) as link:
+        t0 = time.monotonic()
+        with pytest.raises(LinkError, match="no autopilot heartbeat"):
+            wait_for_autopilot(link, timeout_s=0.6)
+        assert time.monotonic() - t0 < 2.0
+
+
+def test_unopenable_link_is_a_link_error():
+    with pytest.raises(LinkError, match="cannot open"):
+        Link(parse_url("serial:/dev/does-not-exist-blovl:57600"))
