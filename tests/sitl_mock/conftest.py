@@ -86,3 +86,77 @@ def typed_item(seq: int, mission_type: int, **kw):
 @pytest.fixture(params=["ardupilot", "px4"])
 def flavour(request) -> str:
     return request.param
+
+
+class Pilot:
+    """A ground station at GCS driving an Autopilot on a fake link clock.
+
+    Every message goes through pymavlink both ways. ``self.seen`` keeps everything the
+    vehicle sent, with the link time it was sent at.
+    """
+
+    def __init__(self, autopilot, gcs: tuple[int, int] = GCS) -> None:
+        self.ap = autopilot
+        self.gcs = gcs
+        self.now = 0.0
+        self.vehicle_codec = Codec(sysid=autopilot.config.sysid, compid=autopilot.config.compid)
+        self.gcs_codec = Codec(sysid=gcs[0], compid=gcs[1])
+        self.seen: list[tuple[float, object]] = []
+        self._take(self.ap.poll(self.now))
+
+    def _take(self, out: list) -> list:
+        got = [m for msg in out for m in self.gcs_codec.parse(self.vehicle_codec.pack(msg))]
+        self.seen += [(self.now, m) for m in got]
+        return got
+
+    def send(self, msg) -> list:
+        (parsed,) = self.vehicle_codec.parse(self.gcs_codec.pack(msg))
+        src = (parsed.get_srcSystem(), parsed.get_srcComponent())
+        return self._take(self.ap.receive(parsed, src=src, now_s=self.now))
+
+    def advance(self, seconds: float, step_s: float = 0.05) -> list:
+        got = []
+        end = self.now + seconds
+        while self.now < end - 1e-9:
+            self.now = min(end, self.now + step_s)
+            got += self._take(self.ap.poll(self.now))
+        return got
+
+    def until(self, predicate, timeout_s: float, step_s: float = 0.05) -> list:
+        """Advance until ``predicate(msg)`` holds for a message; those messages."""
+        end = self.now + timeout_s
+        got = []
+        while self.now < end - 1e-9:
+            self.now = min(end, self.now + step_s)
+            out = self._take(self.ap.poll(self.now))
+            got += out
+            if any(predicate(m) for m in out):
+                return got
+        raise AssertionError(f"nothing matched within {timeout_s} s of link time")
+
+    def command(self, command: int, *params: float, use_int: bool = False, frame: int = 6,
+                x: int = 0, y: int = 0):
+        """COMMAND_LONG (or COMMAND_INT); returns (ack, other messages)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        if use_int:
+            msg = mav.MAVLink_command_int_message(1, 1, frame, command, 0, 0, *p[:4], x, y, p[6])
+        else:
+            msg = mav.MAVLink_command_long_message(1, 1, command, 0, *p)
+        out = self.send(msg)
+        acks = [m for m in out if m.get_type() == "COMMAND_ACK" and m.command == command]
+        assert len(acks) == 1, [m.get_type() for m in out]
+        return acks[0], [m for m in out if m is not acks[0]]
+
+    def of_type(self, kind: str, since: float = 0.0) -> list:
+        return [m for t, m in self.seen if m.get_type() == kind and t >= since]
+
+    def texts(self) -> list[str]:
+        return [m.text for m in self.of_type("STATUSTEXT")]
+
+    def upload(self, items: list, mission_type: int = 0) -> None:
+        """A clean upload of MISSION_ITEM_INT messages; asserts it is accepted."""
+        out = self.send(count(len(items), mission_type))
+        for it in items:
+            out = self.send(it)
+        acks = [m for m in out if m.get_type() == "MISSION_ACK"]
+        assert acks and acks[-1].type == 0, [m.get_type() for m in out]

@@ -1,0 +1,553 @@
+"""The vehicle without a socket: identity, telemetry, commands, modes and flight.
+
+A fake link clock drives it (conftest.Pilot); nothing sleeps. The vehicle's own clock runs
+``speedup`` times faster, so a mission flies in a few link seconds.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+
+from sitl_mock.autopilot import Autopilot, VehicleConfig
+from sitl_mock.geo import LocalFrame
+from sitl_mock.mavlink import dialect as mav
+
+from .conftest import Pilot, item
+
+HOME = (47.397742, 8.545594, 488.0)
+FRAME = LocalFrame(*HOME)
+ACCEPTED = mav.MAV_RESULT_ACCEPTED
+FAILED = mav.MAV_RESULT_FAILED
+ARM = mav.MAV_CMD_COMPONENT_ARM_DISARM
+SET_MODE = mav.MAV_CMD_DO_SET_MODE
+CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+ARDUPILOT_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9}
+PX4_MODES = {"AUTO_LOITER": (4, 3), "AUTO_MISSION": (4, 4), "AUTO_RTL": (4, 5),
+             "AUTO_LAND": (4, 6), "POSCTL": (3, 0)}
+
+
+def vehicle(flavour="ardupilot", **kw) -> Pilot:
+    kw.setdefault("speedup", 10.0)
+    kw.setdefault("speed_m_s", 10.0)
+    return Pilot(Autopilot(VehicleConfig(flavour=flavour, home=HOME, **kw)))
+
+
+def wp(seq, east, north, rel_alt, *, command=16, param1=0.0, param2=0.0, current=0):
+    lat, lon = FRAME.to_geodetic(east, north)
+    msg = item(seq, command=command, lat=lat, lon=lon, z=rel_alt, current=current)
+    msg.param1, msg.param2 = param1, param2
+    return msg
+
+
+def mission(flavour, legs, takeoff_m=10.0):
+    """Takeoff and waypoints (east, north, rel_alt), with ArduPilot's home at seq 0."""
+    items = []
+    if flavour == "ardupilot":
+        items.append(wp(0, 0.0, 0.0, 0.0))
+    items.append(wp(len(items), 0.0, 0.0, takeoff_m, command=mav.MAV_CMD_NAV_TAKEOFF,
+                    current=1))
+    for leg in legs:
+        items.append(wp(len(items), *leg))
+    return items
+
+
+def ready_and_armed(p: Pilot) -> None:
+    p.advance(p.ap.config.ready_after_s / p.ap.config.speedup + 0.1)
+    ack, _ = p.command(ARM, 1)
+    assert ack.result == ACCEPTED
+
+
+def set_mode(p: Pilot, name: str):
+    if p.ap.flavour.name == "px4":
+        main, sub = PX4_MODES[name]
+        return p.command(SET_MODE, CUSTOM, main, sub)
+    return p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES[name])
+
+
+def fly(p: Pilot, flavour: str, legs, **kw):
+    """Upload, arm, start; returns the seq of the last item."""
+    items = mission(flavour, legs, **kw)
+    p.upload(items)
+    ready_and_armed(p)
+    ack, _ = p.command(mav.MAV_CMD_MISSION_START)
+    assert ack.result == ACCEPTED
+    return len(items) - 1
+
+
+def reached(p: Pilot) -> list[int]:
+    return [m.seq for m in p.of_type("MISSION_ITEM_REACHED")]
+
+
+def local(p: Pilot) -> tuple[float, float, float]:
+    b = p.ap.body
+    return b.east_m, b.north_m, b.alt_m - HOME[2]
+
+
+# --------------------------------------------------------------------------- identity
+
+
+@pytest.mark.parametrize("flavour, autopilot, mode", [
+    ("ardupilot", mav.MAV_AUTOPILOT_ARDUPILOTMEGA, 0), ("px4", mav.MAV_AUTOPILOT_PX4, 0x03040000)])
+def test_heartbeat_identity_at_1_hz(flavour, autopilot, mode):
+    p = vehicle(flavour)
+    p.advance(5.0)
+    beats = p.of_type("HEARTBEAT")
+    assert len(beats) in (5, 6)
+    hb = beats[0]
+    assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
+    assert (hb.type, hb.autopilot, hb.custom_mode) == (mav.MAV_TYPE_QUADROTOR, autopilot, mode)
+    assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+    ready_and_armed(p)
+    p.advance(1.1)
+    assert p.of_type("HEARTBEAT")[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_autopilot_version_has_the_mission_int_capability(flavour):
+    p = vehicle(flavour)
+    for command, args in ((mav.MAV_CMD_REQUEST_MESSAGE, (148,)),
+                          (mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (1,))):
+        ack, extra = p.command(command, *args)
+        assert ack.result == ACCEPTED
+        (version,) = [m for m in extra if m.get_type() == "AUTOPILOT_VERSION"]
+        assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+
+
+def test_home_position_on_request(flavour):
+    p = vehicle(flavour)
+    ack, extra = p.command(mav.MAV_CMD_REQUEST_MESSAGE, 242)
+    assert ack.result == ACCEPTED
+    (home,) = [m for m in extra if m.get_type() == "HOME_POSITION"]
+    assert (home.latitude, home.longitude, home.altitude) == (473977420, 85455940, 488000)
+
+
+def test_unknown_command_is_unsupported(flavour):
+    ack, _ = vehicle(flavour).command(31999)
+    assert ack.result == mav.MAV_RESULT_UNSUPPORTED
+    assert (ack.target_system, ack.target_component) == (245, 190)
+
+
+def test_request_for_a_message_it_cannot_make_fails():
+    ack, extra = vehicle().command(mav.MAV_CMD_REQUEST_MESSAGE, 9999)
+    assert ack.result == FAILED and extra == []
+
+
+# --------------------------------------------------------------------------- telemetry
+
+
+def test_ardupilot_streams_nothing_until_asked_then_at_the_asked_rate():
+    p = vehicle("ardupilot")
+    p.advance(3.0)
+    assert p.of_type("GLOBAL_POSITION_INT") == []
+    ack, _ = p.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 200_000)  # 5 Hz
+    assert ack.result == ACCEPTED
+    start = p.now
+    p.advance(2.0)
+    assert 9 <= len(p.of_type("GLOBAL_POSITION_INT", since=start)) <= 11
+    ack, _ = p.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 33, -1)
+    stop = p.now + 0.01
+    p.advance(1.0)
+    assert p.of_type("GLOBAL_POSITION_INT", since=stop) == []
+
+
+def test_request_data_stream_turns_a_group_on_and_off():
+    p = vehicle("ardupilot")
+    p.send(mav.MAVLink_request_data_stream_message(1, 1, mav.MAV_DATA_STREAM_EXTENDED_STATUS,
+                                                   2, 1))
+    start = p.now
+    p.advance(2.0)
+    assert 3 <= len(p.of_type("SYS_STATUS", since=start)) <= 5
+    assert p.of_type("GPS_RAW_INT", since=start)
+    p.send(mav.MAVLink_request_data_stream_message(1, 1, mav.MAV_DATA_STREAM_EXTENDED_STATUS,
+                                                   2, 0))
+    stop = p.now + 0.01
+    p.advance(1.0)
+    assert p.of_type("SYS_STATUS", since=stop) == []
+
+
+def test_px4_streams_position_without_being_asked():
+    p = vehicle("px4")
+    p.advance(2.0)
+    assert len(p.of_type("GLOBAL_POSITION_INT")) >= 8
+    assert p.of_type("EXTENDED_SYS_STATE") and p.of_type("SYS_STATUS")
+
+
+def test_get_message_interval_reports_the_rate():
+    p = vehicle("ardupilot")
+    p.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 24, 500_000)
+    ack, extra = p.command(mav.MAV_CMD_GET_MESSAGE_INTERVAL, 24)
+    assert ack.result == ACCEPTED
+    assert [(m.message_id, m.interval_us) for m in extra] == [(24, 500_000)]
+
+
+def test_position_telemetry_follows_the_vehicle(flavour):
+    p = vehicle(flavour)
+    p.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 33, 100_000)
+    fly(p, flavour, [(0.0, 60.0, 15.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == p.ap.server.count() - 1,
+            30.0)
+    p.advance(0.2)
+    pos = p.of_type("GLOBAL_POSITION_INT")[-1]
+    lat, lon = FRAME.to_geodetic(0.0, 60.0)
+    assert abs(pos.lat - lat * 1e7) < 30 and abs(pos.lon - lon * 1e7) < 30  # within 2-3 m
+    assert abs(pos.relative_alt - 15000) < 2100
+    assert abs(pos.alt - (488000 + pos.relative_alt)) <= 1
+
+
+# --------------------------------------------------------------------------- arming
+
+
+def test_arming_is_refused_with_a_reason_until_the_vehicle_is_ready(flavour):
+    p = vehicle(flavour, ready_after_s=5.0)
+    ack, extra = p.command(ARM, 1)
+    assert ack.result == FAILED
+    texts = [m.text for m in extra if m.get_type() == "STATUSTEXT"]
+    prefix = "PreArm:" if flavour == "ardupilot" else "Arming denied"
+    assert texts and texts[0].startswith(prefix)
+    assert not p.ap.armed
+    p.advance(0.6)  # 6 vehicle seconds
+    ack, _ = p.command(ARM, 1)
+    assert ack.result == ACCEPTED and p.ap.armed
+
+
+def test_ardupilot_cannot_be_armed_in_auto():
+    p = vehicle("ardupilot")
+    p.upload(mission("ardupilot", [(0.0, 20.0, 10.0)]))
+    p.advance(1.0)
+    ack, _ = set_mode(p, "AUTO")
+    assert ack.result == ACCEPTED
+    ack, extra = p.command(ARM, 1)
+    assert ack.result == FAILED
+    assert "not armable" in extra[0].text
+
+
+def test_disarm_in_flight_is_refused_unless_forced():
+    p = vehicle("ardupilot")
+    fly(p, "ardupilot", [(0.0, 100.0, 20.0)])
+    p.advance(1.0)
+    assert not p.ap.body.landed
+    ack, _ = p.command(ARM, 0)
+    assert ack.result == FAILED and p.ap.armed
+    ack, _ = p.command(ARM, 0, 21196)
+    assert ack.result == ACCEPTED and not p.ap.armed
+
+
+def test_auto_disarm_after_ten_seconds_on_the_ground(flavour):
+    p = vehicle(flavour)
+    ready_and_armed(p)
+    p.advance(0.9)
+    assert p.ap.armed
+    p.advance(0.3)
+    assert not p.ap.armed
+    assert "Disarming motors" in p.texts()
+
+
+# --------------------------------------------------------------------------- modes
+
+
+@pytest.mark.parametrize("name", list(ARDUPILOT_MODES))
+def test_ardupilot_modes_by_command_and_by_set_mode(name):
+    for how in ("command", "message"):
+        p = vehicle("ardupilot")
+        p.upload(mission("ardupilot", [(0.0, 20.0, 10.0)]))
+        p.advance(1.0)
+        if how == "command":
+            ack, _ = p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES[name])
+        else:
+            (ack, *_) = p.send(mav.MAVLink_set_mode_message(1, CUSTOM, ARDUPILOT_MODES[name]))
+            assert ack.command == mav.MAVLINK_MSG_ID_SET_MODE
+        assert ack.result == ACCEPTED
+        p.advance(1.1)
+        assert p.of_type("HEARTBEAT")[-1].custom_mode == ARDUPILOT_MODES[name]
+
+
+@pytest.mark.parametrize("name", list(PX4_MODES))
+def test_px4_modes_by_command(name):
+    p = vehicle("px4")
+    p.upload(mission("px4", [(0.0, 20.0, 10.0)]))
+    p.advance(1.0)
+    ack, _ = set_mode(p, name)
+    assert ack.result == ACCEPTED
+    p.advance(1.1)
+    main, sub = PX4_MODES[name]
+    assert p.of_type("HEARTBEAT")[-1].custom_mode == (main << 16) | (sub << 24)
+
+
+def test_mode_change_by_command_int(flavour):
+    p = vehicle(flavour)
+    p.advance(1.0)
+    name = "LOITER" if flavour == "ardupilot" else "POSCTL"
+    mode = ARDUPILOT_MODES.get(name) or PX4_MODES[name][0]
+    ack, _ = p.command(SET_MODE, CUSTOM, mode, use_int=True, frame=2)
+    assert ack.result == ACCEPTED
+    assert p.ap.mode.name == name
+
+
+def test_unknown_mode_and_modes_needing_position_before_ready_are_refused():
+    p = vehicle("ardupilot", ready_after_s=50.0)
+    ack, _ = p.command(SET_MODE, CUSTOM, 77)
+    assert ack.result == FAILED
+    ack, extra = p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES["GUIDED"])
+    assert ack.result == FAILED and "requires position" in extra[0].text
+    ack, _ = p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES["LAND"])
+    assert ack.result == ACCEPTED
+
+
+def test_auto_needs_a_mission(flavour):
+    p = vehicle(flavour)
+    p.advance(1.0)
+    ack, _ = p.command(mav.MAV_CMD_MISSION_START)
+    assert ack.result == FAILED
+
+
+def test_ardupilot_refuses_auto_on_the_ground_without_a_takeoff_item():
+    p = vehicle("ardupilot")
+    p.upload([wp(0, 0, 0, 0), wp(1, 0.0, 30.0, 10.0), wp(2, 30.0, 30.0, 10.0)])
+    ready_and_armed(p)
+    ack, extra = p.command(mav.MAV_CMD_MISSION_START)
+    assert ack.result == FAILED
+    assert extra[0].text == "Auto: Missing Takeoff Cmd"
+
+
+def test_px4_takes_off_by_itself_before_a_first_waypoint():
+    p = vehicle("px4")
+    p.upload([wp(0, 0.0, 40.0, 15.0, current=1), wp(1, 40.0, 40.0, 15.0)])
+    ready_and_armed(p)
+    assert p.command(mav.MAV_CMD_MISSION_START)[0].result == ACCEPTED
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == 1, 30.0)
+    assert reached(p) == [0, 1]
+
+
+# --------------------------------------------------------------------------- flight
+
+
+@pytest.mark.parametrize("speedup", [5.0, 40.0])
+def test_mission_flown_to_its_last_item_in_order(flavour, speedup):
+    p = vehicle(flavour, speedup=speedup)
+    legs = [(0.0, 50.0, 10.0), (50.0, 50.0, 20.0), (50.0, 0.0, 15.0)]
+    last = fly(p, flavour, legs)
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last,
+            200.0 / speedup)
+    first = 1 if flavour == "ardupilot" else 0
+    assert reached(p) == list(range(first, last + 1))
+    e, n, up = local(p)
+    assert math.dist((e, n, up), legs[-1]) <= 2.0 + 1e-6
+    current = p.of_type("MISSION_CURRENT")[-1]
+    assert current.seq == last
+    assert current.total == (last if flavour == "ardupilot" else last + 1)
+    p.advance(0.5)
+    assert p.of_type("MISSION_CURRENT")[-1].mission_state == mav.MISSION_STATE_COMPLETE
+
+
+def test_every_step_of_a_calm_leg_is_on_the_line(flavour):
+    samples = []
+    ap = Autopilot(VehicleConfig(flavour=flavour, home=HOME, speedup=10.0, speed_m_s=8.0),
+                   on_step=samples.append)
+    p = Pilot(ap)
+    legs = [(0.0, 0.0, 10.0), (80.0, 40.0, 30.0)]
+    last = fly(p, flavour, legs)
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 30.0)
+    leg = [s for s in samples if s.seq == last]
+    a, b = (0.0, 0.0, 10.0), (80.0, 40.0, 30.0)
+    for s in leg:
+        pt = (s.east_m, s.north_m, s.relative_altitude_m)
+        t = sum((pt[i] - a[i]) * (b[i] - a[i]) for i in range(3)) / sum(
+            (b[i] - a[i]) ** 2 for i in range(3))
+        closest = [a[i] + t * (b[i] - a[i]) for i in range(3)]
+        assert math.dist(pt, closest) < 2.1  # it joins the leg from within the takeoff radius
+    # Samples come every physics step; the vehicle never moves farther than speed * step.
+    for s0, s1 in itertools.pairwise(samples):
+        assert math.hypot(s1.east_m - s0.east_m, s1.north_m - s0.north_m) <= 8.0 * 0.1 + 1e-6
+
+
+def test_wind_moves_the_vehicle_off_its_line(flavour):
+    worst = {}
+    for wind in ((0.0, 0.0), (4.0, 0.0)):
+        samples = []
+        ap = Autopilot(VehicleConfig(flavour=flavour, home=HOME, speedup=20.0, speed_m_s=6.0,
+                                     wind_m_s=wind, seed=2), on_step=samples.append)
+        p = Pilot(ap)
+        last = fly(p, flavour, [(0.0, 0.0, 10.0), (0.0, 150.0, 10.0)])
+        p.until(lambda m, last=last: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last,
+                60.0)
+        worst[wind] = max(abs(s.east_m) for s in samples if s.seq == last)
+    assert worst[(0.0, 0.0)] < 0.01
+    assert worst[(4.0, 0.0)] > 1.5
+
+
+def test_acceptance_radius_and_hold_time_of_an_item(flavour):
+    samples = []
+    ap = Autopilot(VehicleConfig(flavour=flavour, home=HOME, speedup=10.0, speed_m_s=10.0),
+                   on_step=samples.append)
+    p = Pilot(ap)
+    first = 1 if flavour == "ardupilot" else 0
+    items = mission(flavour, [])
+    items.append(wp(len(items), 0.0, 100.0, 10.0, param2=25.0))          # wide radius
+    items.append(wp(len(items), 0.0, 200.0, 10.0, param1=5.0))           # hold 5 s
+    p.upload(items)
+    ready_and_armed(p)
+    p.command(mav.MAV_CMD_MISSION_START)
+    # Steps of one physics step (0.01 link s = 0.1 vehicle s), to see where it happened.
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == first + 1, 30.0,
+            step_s=0.01)
+    # 25 m before the point (not 2 m), seen within two physics steps of 1 m.
+    assert 75.0 <= p.ap.body.north_m <= 77.01
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == first + 2, 30.0,
+            step_s=0.01)
+    arrived = next(s.t_s for s in samples if abs(s.north_m - 200.0) <= 2.0)
+    assert p.ap.sim_time_s - arrived == pytest.approx(5.0, abs=0.25)  # +- two steps
+    assert p.ap.body.north_m == pytest.approx(200.0, abs=0.01)  # it held there
+
+
+def test_set_current_in_flight_skips_ahead(flavour):
+    p = vehicle(flavour, speedup=10.0)
+    legs = [(0.0, 60.0, 10.0), (60.0, 60.0, 10.0), (60.0, 0.0, 10.0)]
+    last = fly(p, flavour, legs)
+    first = 1 if flavour == "ardupilot" else 0
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == first, 20.0)
+    ack, extra = p.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, last)
+    assert ack.result == ACCEPTED
+    assert [m.seq for m in extra if m.get_type() == "MISSION_CURRENT"] == [last]
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 30.0)
+    assert reached(p) == [first, last]
+    assert math.dist(local(p), legs[-1]) <= 2.0 + 1e-6
+
+
+def test_mission_replaced_in_flight_is_flown_from_the_current_item(flavour):
+    p = vehicle(flavour, speedup=10.0)
+    fly(p, flavour, [(0.0, 80.0, 10.0), (80.0, 80.0, 10.0)])
+    first = 1 if flavour == "ardupilot" else 0
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == first, 20.0)
+    p.advance(0.3)  # on its way north
+    # A companion replans: new legs to the west, then makes the first of them current.
+    new = mission(flavour, [(-40.0, 40.0, 12.0), (-40.0, 120.0, 12.0)])
+    p.upload(new)
+    ack, _ = p.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, first + 1)
+    assert ack.result == ACCEPTED
+    last = len(new) - 1
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 40.0)
+    assert math.dist(local(p), (-40.0, 120.0, 12.0)) <= 2.0 + 1e-6
+    assert p.ap.body.east_m < -30.0
+
+
+def test_rtl_flies_home_lands_and_disarms(flavour):
+    p = vehicle(flavour, speedup=20.0)
+    fly(p, flavour, [(60.0, 60.0, 20.0), (120.0, 0.0, 20.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED", 20.0)
+    p.advance(0.3)
+    ack, _ = p.command(mav.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    assert ack.result == ACCEPTED
+    for _ in range(400):
+        p.advance(0.1)
+        if not p.ap.armed:
+            break
+    assert not p.ap.armed and p.ap.body.landed
+    assert math.hypot(p.ap.body.east_m, p.ap.body.north_m) <= 1.0
+
+
+def test_land_lands_where_it_is_and_disarms(flavour):
+    p = vehicle(flavour, speedup=20.0)
+    fly(p, flavour, [(0.0, 200.0, 25.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED", 20.0)
+    p.advance(0.5)
+    here = (p.ap.body.east_m, p.ap.body.north_m)
+    ack, _ = p.command(mav.MAV_CMD_NAV_LAND)
+    assert ack.result == ACCEPTED
+    for _ in range(400):
+        p.advance(0.1)
+        if not p.ap.armed:
+            break
+    assert p.ap.body.landed and not p.ap.armed
+    assert math.dist(here, (p.ap.body.east_m, p.ap.body.north_m)) < 0.5
+    p.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 245, 100_000)
+    p.advance(0.2)
+    assert p.of_type("EXTENDED_SYS_STATE")[-1].landed_state == mav.MAV_LANDED_STATE_ON_GROUND
+
+
+def test_mission_ending_with_land_disarms_on_the_ground(flavour):
+    p = vehicle(flavour, speedup=20.0)
+    items = mission(flavour, [(0.0, 40.0, 10.0)])
+    items.append(wp(len(items), 0.0, 60.0, 0.0, command=mav.MAV_CMD_NAV_LAND))
+    p.upload(items)
+    ready_and_armed(p)
+    p.command(mav.MAV_CMD_MISSION_START)
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == len(items) - 1, 30.0)
+    assert p.ap.body.landed and not p.ap.armed
+    assert p.ap.body.north_m == pytest.approx(60.0, abs=1.0)
+
+
+def test_guided_takeoff_and_goto_by_position_target():
+    p = vehicle("ardupilot", speedup=20.0)
+    p.advance(1.0)
+    assert set_mode(p, "GUIDED")[0].result == ACCEPTED
+    assert p.command(ARM, 1)[0].result == ACCEPTED
+    ack, _ = p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 12.0)
+    assert ack.result == ACCEPTED
+    p.advance(0.5)
+    assert p.ap.relative_altitude_m == pytest.approx(12.0, abs=0.01)
+    lat, lon = FRAME.to_geodetic(30.0, -20.0)
+    p.send(mav.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111111000, round(lat * 1e7),
+        round(lon * 1e7), 18.0, 0, 0, 0, 0, 0, 0, 0, 0))
+    p.advance(1.0)
+    assert math.dist(local(p), (30.0, -20.0, 18.0)) < 0.01
+
+
+def test_px4_offboard_needs_a_setpoint_stream():
+    p = vehicle("px4", speedup=20.0)
+    fly(p, "px4", [(0.0, 100.0, 20.0)])
+    p.advance(0.3)
+    ack, extra = p.command(SET_MODE, CUSTOM, 6, 0)
+    assert ack.result == FAILED and "setpoint" in extra[0].text
+    lat, lon = FRAME.to_geodetic(-30.0, 30.0)
+    target = mav.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111111000, round(lat * 1e7),
+        round(lon * 1e7), 25.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    p.send(target)
+    assert p.command(SET_MODE, CUSTOM, 6, 0)[0].result == ACCEPTED
+    for _ in range(30):
+        p.send(target)
+        p.advance(0.1)
+    assert math.dist(local(p), (-30.0, 30.0, 25.0)) < 0.5
+
+
+def test_reposition_in_guided(flavour):
+    p = vehicle(flavour, speedup=20.0)
+    fly(p, flavour, [(0.0, 100.0, 20.0)])
+    p.advance(0.3)
+    if flavour == "ardupilot":
+        set_mode(p, "GUIDED")
+    lat, lon = FRAME.to_geodetic(40.0, 10.0)
+    ack, _ = p.command(mav.MAV_CMD_DO_REPOSITION, -1, 0, 0, math.nan, 0, 0, 30.0, use_int=True,
+                       frame=mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, x=round(lat * 1e7),
+                       y=round(lon * 1e7))
+    assert ack.result == ACCEPTED
+    p.advance(2.0)
+    assert math.dist(local(p), (40.0, 10.0, 30.0)) < 0.5
+
+
+def test_vehicle_clock_runs_speedup_times_faster_than_the_link():
+    p = vehicle(speedup=7.0)
+    p.advance(2.0)
+    assert p.ap.sim_time_s == pytest.approx(14.0, abs=0.11)
+
+
+def test_home_moves_to_where_the_vehicle_is_armed():
+    p = vehicle("ardupilot", speedup=20.0)
+    fly(p, "ardupilot", [(0.0, 50.0, 10.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == 2, 20.0)
+    p.command(mav.MAV_CMD_NAV_LAND)
+    for _ in range(200):
+        p.advance(0.1)
+        if not p.ap.armed:
+            break
+    assert p.command(ARM, 1)[0].result == FAILED  # not in LAND
+    assert set_mode(p, "LOITER")[0].result == ACCEPTED
+    assert p.command(ARM, 1)[0].result == ACCEPTED
+    lat, lon, _alt = p.ap.home_position
+    assert FRAME.to_local(lat, lon)[1] == pytest.approx(50.0, abs=2.0)
+    ack, extra = p.command(mav.MAV_CMD_REQUEST_MESSAGE, 242)
+    assert ack.result == ACCEPTED and extra[0].latitude == round(lat * 1e7)
