@@ -20,7 +20,7 @@ from planner.errors import NoPathError, PlanningError, ScenarioError
 from . import cli_mission, cli_planner, cli_scenario, cli_sim
 from .errors import BridgeError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:

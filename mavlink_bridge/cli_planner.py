@@ -41,7 +41,7 @@ def _writable(path: str, what: str) -> Path:
     return p
 
 
-def register(sub: "argparse._SubParsersAction") -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a path for a scenario file (JSON or GeoJSON)",
                        description="Plan a verified path; write the plan JSON and a picture.")
     p.add_argument("scenario", help="scenario JSON or GeoJSON file")

@@ -7,16 +7,30 @@
 ([[0.0, 0.0, 20.0], [100.0, 0.0, 20.0]], 100.0)
 """
 
+from .api import plan
 from .config import PAPER_ANGLES_DEG, PLANNERS, PlannerConfig
 from .errors import NoPathError, PlanningError, ScenarioError, VerificationError
 from .io import load_plan, load_scenario, save_plan, save_scenario
 from .result import Plan, path_length
 from .scenario import Obstacle, Origin, Scenario, scenario_from_geojson
-from .api import plan
 
 __all__ = [
-    "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig", "NoPathError", "PlanningError",
-    "ScenarioError", "VerificationError", "load_plan", "load_scenario", "save_plan",
-    "save_scenario", "Plan", "path_length", "Obstacle", "Origin", "Scenario",
-    "scenario_from_geojson", "plan",
+    "PAPER_ANGLES_DEG",
+    "PLANNERS",
+    "NoPathError",
+    "Obstacle",
+    "Origin",
+    "Plan",
+    "PlannerConfig",
+    "PlanningError",
+    "Scenario",
+    "ScenarioError",
+    "VerificationError",
+    "load_plan",
+    "load_scenario",
+    "path_length",
+    "plan",
+    "save_plan",
+    "save_scenario",
+    "scenario_from_geojson",
 ]

@@ -18,15 +18,15 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .api import plan
 from .config import PlannerConfig
 from .errors import PlanningError
 from .generate import random_scenario
 
-__all__ = ["PAPER_TABLE2", "table2", "format_table2", "city", "format_city", "machine_info"]
+__all__ = ["PAPER_TABLE2", "city", "format_city", "format_table2", "machine_info", "table2"]
 
 #: The paper's Table 2: obstacles -> ((2D min, max, ave), (3D min, max, ave)) in seconds.
 PAPER_TABLE2: dict[int, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
@@ -159,8 +159,8 @@ def city(path: str | os.PathLike, *, planners: Sequence[str] = ("blovl2d", "blov
 
 def format_city(result: dict) -> str:
     lines = [f"City: {result['scenario']}",
-             f"{'planner':>8} | {'median s':>8} {'min':>7} {'max':>7} | {'peak MB':>7} | "
-             f"{'length m':>8} | waypoints"]
+             (f"{'planner':>8} | {'median s':>8} {'min':>7} {'max':>7} | {'peak MB':>7} | "
+              f"{'length m':>8} | waypoints")]
     for name, r in result["runs"].items():
         t = r["time_s"]
         peak = f"{r['peak_rss_mb']:.0f}" if r["peak_rss_mb"] else "-"

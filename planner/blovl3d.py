@@ -29,7 +29,7 @@ from .scenario import Scenario
 from .sections import Prisms, cross_sections
 from .visibility import PlaneWorld, Pruned
 
-__all__ = ["plan_blovl2d", "plan_vg2d", "plan_blovl3d"]
+__all__ = ["plan_blovl2d", "plan_blovl3d", "plan_vg2d"]
 
 
 def _linear_altitude(path2: np.ndarray, z0: float, z1: float) -> np.ndarray:
@@ -139,7 +139,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
         for angle in config.angles_deg:
             frame = rotate3d(base, angle)
             sections = cross_sections(prisms, frame)
-            world = PlaneWorld(sections.polygons, node_ok=_altitude_filter(frame, scenario),
+            world = PlaneWorld(sections.rings, node_ok=_altitude_filter(frame, scenario),
                                extension=config.extension)
             planes_tried += 1
             try:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from .errors import ScenarioError
 
-__all__ = ["PlannerConfig", "PAPER_ANGLES_DEG", "PLANNERS", "EXTENSION_RULES"]
+__all__ = ["EXTENSION_RULES", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig"]
 
 #: The rotation angles of the paper's example (section 4).
 PAPER_ANGLES_DEG: tuple[float, ...] = (0.0, 10.0, 30.0, 45.0, 60.0, 120.0, 135.0, 150.0, 170.0)

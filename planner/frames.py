@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PlaneFrame", "base_plane", "rotate3d", "ground_frame"]
+__all__ = ["PlaneFrame", "base_plane", "ground_frame", "rotate3d"]
 
 _Z = np.array([0.0, 0.0, 1.0])
 

@@ -16,8 +16,15 @@ from .errors import ScenarioError
 from .result import Plan
 from .scenario import Scenario, scenario_from_geojson
 
-__all__ = ["load_scenario", "save_scenario", "load_plan", "save_plan", "read_json",
-           "write_json_atomic", "write_bytes_atomic"]
+__all__ = [
+    "load_plan",
+    "load_scenario",
+    "read_json",
+    "save_plan",
+    "save_scenario",
+    "write_bytes_atomic",
+    "write_json_atomic",
+]
 
 
 def read_json(path: str | os.PathLike) -> Any:

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -74,7 +75,7 @@ class Plan:
         return d
 
     @classmethod
-    def from_dict(cls, d: Any) -> "Plan":
+    def from_dict(cls, d: Any) -> Plan:
         if not isinstance(d, Mapping):
             raise ScenarioError(f"plan: expected a JSON object, got {type(d).__name__}")
         for key in ("waypoints", "planner"):

@@ -12,8 +12,9 @@ vertical prism over a simple polygon footprint (convex or not) from ``base`` to 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -21,7 +22,7 @@ from shapely.geometry import Polygon
 
 from .errors import ScenarioError
 
-__all__ = ["Origin", "Obstacle", "Scenario", "DEFAULT_MIN_ALT", "DEFAULT_CLEARANCE"]
+__all__ = ["DEFAULT_CLEARANCE", "DEFAULT_MIN_ALT", "Obstacle", "Origin", "Scenario"]
 
 DEFAULT_MIN_ALT = 0.0
 DEFAULT_CLEARANCE = 0.0
@@ -79,7 +80,7 @@ class Origin:
         object.__setattr__(self, "alt_m", alt)
 
     @classmethod
-    def from_dict(cls, d: Any) -> "Origin":
+    def from_dict(cls, d: Any) -> Origin:
         if not isinstance(d, Mapping):
             raise ScenarioError(f"origin: expected an object with lat, lon, alt, got {d!r}")
         for key in ("lat", "lon"):
@@ -156,7 +157,7 @@ class Obstacle:
         object.__setattr__(self, "polygon", poly)
 
     @classmethod
-    def from_dict(cls, d: Any, index: int = 0) -> "Obstacle":
+    def from_dict(cls, d: Any, index: int = 0) -> Obstacle:
         if not isinstance(d, Mapping):
             raise ScenarioError(f"obstacles[{index}]: expected an object, got {d!r}")
         oid = d.get("id", index)
@@ -266,7 +267,7 @@ class Scenario:
     # -- dict / JSON form (ARCHITECTURE.md) ---------------------------------------------------
 
     @classmethod
-    def from_dict(cls, d: Any) -> "Scenario":
+    def from_dict(cls, d: Any) -> Scenario:
         """Build from the JSON object of ARCHITECTURE.md (unknown keys are ignored)."""
         if not isinstance(d, Mapping):
             raise ScenarioError(f"scenario: expected a JSON object, got {type(d).__name__}")
@@ -301,11 +302,11 @@ class Scenario:
         d["obstacles"] = [o.to_dict() for o in self.obstacles]
         return d
 
-    def replace(self, **changes: Any) -> "Scenario":
+    def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""
-        fields = dict(start=self.start, target=self.target, obstacles=self.obstacles,
-                      clearance=self.clearance, min_alt=self.min_alt, max_alt=self.max_alt,
-                      name=self.name, origin=self.origin)
+        fields = {"start": self.start, "target": self.target, "obstacles": self.obstacles,
+                  "clearance": self.clearance, "min_alt": self.min_alt, "max_alt": self.max_alt,
+                  "name": self.name, "origin": self.origin}
         fields.update(changes)
         return Scenario(**fields)
 

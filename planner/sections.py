@@ -15,16 +15,17 @@ two-line Sutherland-Hodgman pass, non-convex ones by shapely.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import shapely
 
 from .frames import PlaneFrame
 from .scenario import Obstacle
+from .visibility import RingSet, ring_areas
 
-__all__ = ["Prisms", "inflate", "cross_sections", "Sections"]
+__all__ = ["Prisms", "Sections", "cross_sections", "inflate"]
 
 #: |normal_z| below this: the plane is treated as vertical.
 _VERTICAL_EPS = 1e-9
@@ -54,7 +55,7 @@ class Prisms:
 
     @classmethod
     def from_rings(cls, ids: Sequence, rings: Sequence[np.ndarray], base: Sequence[float],
-                   top: Sequence[float]) -> "Prisms":
+                   top: Sequence[float]) -> Prisms:
         rings = tuple(np.ascontiguousarray(r, dtype=float) for r in rings)
         counts = np.array([len(r) for r in rings], dtype=np.int64)
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
@@ -102,14 +103,18 @@ def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Sections:
-    """Cross-sections in one plane: ``polygons[j]`` (shapely, plane coordinates (u, v)) is a
-    section of prism ``source[j]``."""
+    """Cross-sections in one plane: ring j of ``rings`` (plane coordinates (u, v), counter-
+    clockwise) is a section of prism ``source[j]``; ``polygons`` gives them as shapely polygons."""
 
-    polygons: np.ndarray
+    rings: RingSet
     source: np.ndarray
 
+    @property
+    def polygons(self) -> np.ndarray:
+        return self.rings.polygons
+
     def __len__(self) -> int:
-        return len(self.polygons)
+        return self.rings.n_rings
 
 
 def _clip_convex_strip(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -145,36 +150,68 @@ def _clip_convex_strip(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[n
     return cand, mask
 
 
-def _polygons_from_rows(cand: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Shapely polygons from masked candidate rows; rows with fewer than 3 vertices are dropped."""
+def _rows_to_rings(cand: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices and ring numbers from masked candidate rows; rows with fewer than 3 vertices are
+    dropped. Returns (coords, ring_idx, kept rows)."""
     counts = mask.sum(axis=1)
     keep = np.nonzero(counts >= 3)[0]
-    if len(keep) == 0:
-        return np.zeros(0, dtype=object), keep
     coords = cand[keep][mask[keep]]
     idx = np.repeat(np.arange(len(keep)), counts[keep])
-    # close each ring: shapely.linearrings closes rings given with indices
-    rings = shapely.linearrings(coords, indices=idx)
-    polys = shapely.polygons(rings)
-    return polys, keep
+    return coords, idx, keep
+
+
+def _polygon_coords(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exterior vertices of shapely polygons (not closed) and their ring numbers."""
+    if len(polys) == 0:
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+    coords, idx = shapely.get_coordinates(shapely.get_exterior_ring(polys), return_index=True)
+    last = np.r_[idx[1:] != idx[:-1], True]
+    return coords[~last], idx[~last]
+
+
+class _Collect:
+    """Gathers section rings from the several code paths into one RingSet."""
+
+    def __init__(self) -> None:
+        self.coords: list[np.ndarray] = []
+        self.rings: list[np.ndarray] = []
+        self.src: list[np.ndarray] = []
+        self.n = 0
+
+    def add(self, coords: np.ndarray, ring_idx: np.ndarray, src: np.ndarray) -> None:
+        if len(src) == 0:
+            return
+        self.coords.append(coords)
+        self.rings.append(ring_idx + self.n)
+        self.src.append(np.asarray(src, dtype=np.int64))
+        self.n += len(src)
+
+    def result(self, min_area: float) -> Sections:
+        if not self.src:
+            return Sections(rings=RingSet.from_coords(np.zeros((0, 2)),
+                                                      np.zeros(0, dtype=np.int64), n_rings=0),
+                            source=np.zeros(0, dtype=np.int64))
+        coords = np.concatenate(self.coords)
+        ring_idx = np.concatenate(self.rings)
+        src = np.concatenate(self.src)
+        rs = RingSet.from_coords(coords, ring_idx, n_rings=self.n)
+        area = ring_areas(rs.verts, rs.owner, rs.nxt, rs.n_rings)
+        ok = area > min_area
+        if not np.all(ok):
+            rs = rs.subset(np.nonzero(ok)[0])
+            src = src[ok]
+        return Sections(rings=rs, source=src)
 
 
 def cross_sections(prisms: Prisms, frame: PlaneFrame, *, min_area: float = 1e-9) -> Sections:
     """The cross-sections of all prisms with the plane of ``frame``, in plane coordinates."""
-    if len(prisms) == 0:
-        return Sections(polygons=np.zeros(0, dtype=object), source=np.zeros(0, dtype=np.int64))
-    nrm = frame.normal
-    o = frame.origin
-    if abs(nrm[2]) < _VERTICAL_EPS:
-        polys, src = _vertical_sections(prisms, frame)
-    else:
-        polys, src = _oblique_sections(prisms, frame)
-    if len(polys):
-        area = shapely.area(polys)
-        ok = area > min_area
-        polys, src = polys[ok], src[ok]
-    del o
-    return Sections(polygons=polys, source=src.astype(np.int64))
+    out = _Collect()
+    if len(prisms):
+        if abs(frame.normal[2]) < _VERTICAL_EPS:
+            _vertical_sections(prisms, frame, out)
+        else:
+            _oblique_sections(prisms, frame, out)
+    return out.result(min_area)
 
 
 def _ground_to_plane_matrix(frame: PlaneFrame, g: np.ndarray) -> np.ndarray:
@@ -185,7 +222,7 @@ def _ground_to_plane_matrix(frame: PlaneFrame, g: np.ndarray) -> np.ndarray:
     return m
 
 
-def _oblique_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, np.ndarray]:
+def _oblique_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect) -> None:
     nrm = frame.normal
     o = frame.origin
     oxy = o[:2]
@@ -202,34 +239,31 @@ def _oblique_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, np
     def to_plane(c: np.ndarray) -> np.ndarray:
         return (c - oxy) @ m
 
-    out_polys: list[np.ndarray] = []
-    out_src: list[np.ndarray] = []
     idx_full = np.nonzero(full)[0]
     if len(idx_full):
-        out_polys.append(shapely.transform(prisms.polygons[idx_full], to_plane))
-        out_src.append(idx_full)
+        counts = prisms.offsets[idx_full + 1] - prisms.offsets[idx_full]
+        first = np.repeat(prisms.offsets[idx_full] - np.r_[0, np.cumsum(counts)[:-1]], counts)
+        vidx = first + np.arange(counts.sum())
+        out.add(to_plane(prisms.verts[vidx]), np.repeat(np.arange(len(idx_full)), counts),
+                idx_full)
     idx_part = np.nonzero(partial)[0]
     if len(idx_part):
         gn = float(np.hypot(g[0], g[1]))
         gh = g / gn
-        rot = np.array([[-gh[1], gh[0]], [gh[0], gh[1]]]).T  # (q, r): r along the gradient
+        rot = np.array([[-gh[1], gh[0]], [gh[0], gh[1]]])  # columns: q (level line), r (slope)
         lo = (prisms.base[idx_part] - o[2]) / gn
         hi = (prisms.top[idx_part] - o[2]) / gn
         conv = prisms.convex[idx_part]
+        nverts = prisms.offsets[idx_part + 1] - prisms.offsets[idx_part]
         # convex footprints, grouped by vertex count, clipped in numpy
-        for k in np.unique(prisms.offsets[idx_part + 1] - prisms.offsets[idx_part])[::-1]:
-            sel = np.nonzero(conv & ((prisms.offsets[idx_part + 1] - prisms.offsets[idx_part]) == k))[0]
-            if len(sel) == 0:
-                continue
+        for k in np.unique(nverts[conv]):
+            sel = np.nonzero(conv & (nverts == k))[0]
             ii = idx_part[sel]
-            rows = np.stack([prisms.rings[i] for i in ii])  # (n, k, 2) ground
+            rows = prisms.verts[prisms.offsets[ii][:, None] + np.arange(k)]  # (n, k, 2) ground
             qr = (rows - oxy) @ rot
             cand, mask = _clip_convex_strip(qr, lo[sel], hi[sel])
-            cand = (cand @ rot.T) + oxy  # back to ground
-            cand = to_plane(cand)
-            polys, keep = _polygons_from_rows(cand, mask)
-            out_polys.append(polys)
-            out_src.append(ii[keep])
+            coords, ring_idx, keep = _rows_to_rings(cand, mask)
+            out.add(to_plane(coords @ rot.T + oxy), ring_idx, ii[keep])
         sel = np.nonzero(~conv)[0]
         if len(sel):
             ii = idx_part[sel]
@@ -237,17 +271,14 @@ def _oblique_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, np
             big = 1e7
             boxes = shapely.box(-big, lo[sel], big, hi[sel])
             clipped = shapely.intersection(qr_polys, boxes)
-            clipped = shapely.transform(clipped, lambda c: to_plane(c @ rot.T + oxy))
             parts, pidx = shapely.get_parts(clipped, return_index=True)
-            poly_mask = shapely.get_type_id(parts) == 3
-            out_polys.append(parts[poly_mask])
-            out_src.append(ii[pidx[poly_mask]])
-    if not out_polys:
-        return np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
-    return np.concatenate(out_polys), np.concatenate(out_src)
+            is_poly = shapely.get_type_id(parts) == 3
+            parts, pidx = parts[is_poly], pidx[is_poly]
+            coords, ring_idx = _polygon_coords(parts)
+            out.add(to_plane(coords @ rot.T + oxy), ring_idx, ii[pidx])
 
 
-def _vertical_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, np.ndarray]:
+def _vertical_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect) -> None:
     o = frame.origin
     oxy = o[:2]
     h = np.cross(frame.normal, [0.0, 0.0, 1.0])[:2]
@@ -257,25 +288,26 @@ def _vertical_sections(prisms: Prisms, frame: PlaneFrame) -> tuple[np.ndarray, n
     trace = shapely.LineString([oxy - reach * h, oxy + reach * h])
     cand = np.nonzero(shapely.intersects(trace, prisms.polygons))[0]
     if len(cand) == 0:
-        return np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
+        return
     chords = shapely.intersection(trace, prisms.polygons[cand])
     parts, pidx = shapely.get_parts(chords, return_index=True)
     is_line = shapely.get_type_id(parts) == 1
     parts, pidx = parts[is_line], pidx[is_line]
-    polys = []
-    src = []
-    basis = frame.basis
-    for part, k in zip(parts, pidx):
-        c = np.asarray(part.coords)
-        w = (c - oxy) @ h
-        w0, w1 = float(w.min()), float(w.max())
-        if w1 - w0 <= 0.0:
-            continue
-        i = cand[k]
-        b, t = prisms.base[i], prisms.top[i]
-        pts3 = np.array([[*(oxy + w0 * h), b], [*(oxy + w1 * h), b],
-                         [*(oxy + w1 * h), t], [*(oxy + w0 * h), t]])
-        uv = (pts3 - o) @ basis.T
-        polys.append(shapely.Polygon(uv))
-        src.append(i)
-    return np.array(polys, dtype=object), np.array(src, dtype=np.int64)
+    if len(parts) == 0:
+        return
+    ends, eidx = shapely.get_coordinates(parts, return_index=True)
+    w = (ends - oxy) @ h
+    w0 = np.full(len(parts), np.inf)
+    w1 = np.full(len(parts), -np.inf)
+    np.minimum.at(w0, eidx, w)
+    np.maximum.at(w1, eidx, w)
+    ok = w1 > w0
+    i = cand[pidx[ok]]
+    w0, w1 = w0[ok], w1[ok]
+    b, t = prisms.base[i], prisms.top[i]
+    # the rectangle [w0, w1] x [base, top] of the vertical plane, corners in ENU
+    ww = np.stack([w0, w1, w1, w0], axis=1)
+    zz = np.stack([b, b, t, t], axis=1)
+    pts3 = np.concatenate([oxy + ww[..., None] * h, zz[..., None]], axis=2).reshape(-1, 3)
+    uv = (pts3 - o) @ frame.basis.T
+    out.add(uv, np.repeat(np.arange(len(i)), 4), i)

@@ -21,7 +21,7 @@ import shapely
 from .errors import VerificationError
 from .scenario import Scenario
 
-__all__ = ["verify_path", "VerificationReport", "segment_segment_distance", "TOL_M"]
+__all__ = ["TOL_M", "VerificationReport", "segment_segment_distance", "verify_path"]
 
 #: Numerical tolerance of the checks, metres.
 TOL_M = 1e-6
@@ -70,7 +70,14 @@ def segment_segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray,
     t = np.where(general, t_gen, np.where(pe, np.clip(f / se, 0.0, 1.0), 0.0))
     c1 = p1 + d1 * s[:, None]
     c2 = p2 + d2 * t[:, None]
-    return np.linalg.norm(c1 - c2, axis=1)
+    best = np.linalg.norm(c1 - c2, axis=1)
+    # Each candidate is a true distance between points of the segments, so the minimum with the
+    # four endpoint-to-segment distances is exact, also where (nearly) parallel segments make
+    # the closed form ill-conditioned: there the minimum involves an endpoint.
+    for p, o, dd, len2 in ((p1, p2, d2, e), (q1, p2, d2, e), (p2, p1, d1, a), (q2, p1, d1, a)):
+        u = np.clip(np.einsum("ij,ij->i", p - o, dd) / np.where(len2 > eps, len2, 1.0), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(o + dd * u[:, None] - p, axis=1))
+    return best
 
 
 def _meets_prisms(a: np.ndarray, b: np.ndarray, polys: np.ndarray, base: np.ndarray,

@@ -21,8 +21,8 @@ touch or overlap an obstacle the base line crosses — a merged blob is exactly 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 import shapely
@@ -31,7 +31,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra, floyd_warshall
 
 from .errors import NoPathError
 
-__all__ = ["RingSet", "PlaneWorld", "shortest_path", "segments_blocked"]
+__all__ = ["PlaneWorld", "RingSet", "segments_blocked", "shortest_path"]
 
 #: Points closer than this (metres) to a line count as on it.
 TOL_M = 1e-7
@@ -47,80 +47,197 @@ def _orient(polys: np.ndarray) -> np.ndarray:
     return np.array([shapely.geometry.polygon.orient(p, 1.0) for p in polys], dtype=object)
 
 
+def _ring_bounds(ring_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First and one-past-last vertex of each run of equal ring numbers."""
+    n = len(ring_idx)
+    if n == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    cut = np.flatnonzero(ring_idx[1:] != ring_idx[:-1]) + 1
+    starts = np.concatenate(([0], cut))
+    ends = np.concatenate((cut, [n]))
+    return starts, ends
+
+
+def ring_topology(ring_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Next and previous vertex on the same ring, for vertices grouped by ring (ring_idx sorted)."""
+    n = len(ring_idx)
+    starts, ends = _ring_bounds(ring_idx)
+    nxt = np.arange(1, n + 1)
+    prv = np.arange(-1, n - 1)
+    nxt[ends - 1] = starts
+    prv[starts] = ends - 1
+    return nxt, prv
+
+
+def ring_areas(coords: np.ndarray, ring_idx: np.ndarray, nxt: np.ndarray, n_rings: int
+               ) -> np.ndarray:
+    """Signed area of each ring (positive counter-clockwise)."""
+    c = coords
+    cr = c[:, 0] * c[nxt, 1] - c[nxt, 0] * c[:, 1]
+    return 0.5 * np.bincount(ring_idx, weights=cr, minlength=n_rings)
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class RingSet:
-    """Counter-clockwise rings of disjoint polygons, vertex-indexed.
+    """Counter-clockwise rings of polygons, vertex-indexed.
 
     ``verts`` (n, 2); ``nxt``/``prv`` the neighbouring vertex on the same ring; ``owner`` the
-    polygon of each vertex; ``convex`` whether the obstacle is convex there (a candidate bend).
-    Edge k runs from vertex k to ``nxt[k]``: ``eo`` is its unit direction, ``elen`` its length;
-    ``ei`` is the unit direction from vertex k to ``prv[k]``.
+    polygon of each vertex (0..n_rings-1, vertices grouped by owner); ``convex`` whether the
+    obstacle is convex there (a candidate bend). Edge k runs from vertex k to ``nxt[k]``: ``eo`` is
+    its unit direction, ``elen`` its length; ``ei`` is the unit direction from vertex k to
+    ``prv[k]``. ``polygons`` (shapely) are made on first use.
     """
 
     verts: np.ndarray
     nxt: np.ndarray
     prv: np.ndarray
     owner: np.ndarray
+    n_rings: int
     convex: np.ndarray
-    polygons: np.ndarray
     eo: np.ndarray
     ei: np.ndarray
     elen: np.ndarray
     ebox: np.ndarray
     pbox: np.ndarray
-    _tree: list = field(default_factory=list, repr=False)
+    _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def from_polygons(cls, polygons: Sequence) -> "RingSet":
+    def from_coords(cls, coords: np.ndarray, ring_idx: np.ndarray, *, n_rings: int | None = None,
+                    polygons: np.ndarray | None = None) -> RingSet:
+        """Rings from vertices grouped by ring (not closed, any orientation). Repeated
+        consecutive vertices are dropped; clockwise rings are reversed."""
+        coords = np.asarray(coords, dtype=float).reshape(-1, 2)
+        ring_idx = np.asarray(ring_idx, dtype=np.int64)
+        if n_rings is None:
+            n_rings = int(ring_idx.max()) + 1 if len(ring_idx) else 0
+        if len(coords):
+            same = np.concatenate(([False], (coords[1:, 0] == coords[:-1, 0])
+                                   & (coords[1:, 1] == coords[:-1, 1])
+                                   & (ring_idx[1:] == ring_idx[:-1])))
+            if np.any(same):
+                coords, ring_idx = coords[~same], ring_idx[~same]
+            nxt, _ = ring_topology(ring_idx)
+            # a ring whose last vertex repeats its first
+            closing = np.all(coords == coords[nxt], axis=1) & (nxt != np.arange(len(coords)))
+            if np.any(closing):
+                coords, ring_idx = coords[~closing], ring_idx[~closing]
+                nxt, _ = ring_topology(ring_idx)
+            area = ring_areas(coords, ring_idx, nxt, n_rings)
+            cw = area < 0
+            if np.any(cw[ring_idx]):
+                # reverse the clockwise rings in place: within each ring, index start+end-i
+                starts, ends = _ring_bounds(ring_idx)
+                lo = np.repeat(starts, ends - starts)
+                hi = np.repeat(ends - 1, ends - starts)
+                i = np.arange(len(ring_idx))
+                perm = np.where(cw[ring_idx], lo + hi - i, i)
+                coords = coords[perm]
+        nxt, prv = ring_topology(ring_idx)
+        n = len(coords)
+        if n:
+            eo = coords[nxt] - coords
+            elen = np.hypot(eo[:, 0], eo[:, 1])
+            eo = eo / elen[:, None]
+            ei = coords[prv] - coords
+            ei = ei / np.hypot(ei[:, 0], ei[:, 1])[:, None]
+            e1 = coords[nxt]
+            ebox = np.column_stack([np.minimum(coords[:, 0], e1[:, 0]) - TOL_M,
+                                    np.minimum(coords[:, 1], e1[:, 1]) - TOL_M,
+                                    np.maximum(coords[:, 0], e1[:, 0]) + TOL_M,
+                                    np.maximum(coords[:, 1], e1[:, 1]) + TOL_M])
+            starts, _ = _ring_bounds(ring_idx)
+            pbox = np.zeros((n_rings, 4))
+            present = ring_idx[starts]
+            pbox[present, 0] = np.minimum.reduceat(coords[:, 0], starts)
+            pbox[present, 1] = np.minimum.reduceat(coords[:, 1], starts)
+            pbox[present, 2] = np.maximum.reduceat(coords[:, 0], starts)
+            pbox[present, 3] = np.maximum.reduceat(coords[:, 1], starts)
+        else:
+            eo = ei = np.zeros((0, 2))
+            elen = np.zeros(0)
+            ebox = np.zeros((0, 4))
+            pbox = np.zeros((n_rings, 4))
+        rs = cls(verts=coords, nxt=nxt, prv=prv, owner=ring_idx, n_rings=n_rings,
+                 convex=_cross(eo, ei) > TOL_SIN, eo=eo, ei=ei, elen=elen, ebox=ebox, pbox=pbox)
+        if polygons is not None:
+            rs._cache["polygons"] = polygons
+        return rs
+
+    @classmethod
+    def from_polygons(cls, polygons: Sequence) -> RingSet:
+        """Rings of the exteriors of shapely polygons (holes are ignored)."""
         polys = np.asarray(polygons, dtype=object)
         if len(polys) == 0:
-            z = np.zeros(0, dtype=np.int64)
-            e2 = np.zeros((0, 2))
-            return cls(verts=e2, nxt=z, prv=z, owner=z, convex=np.zeros(0, dtype=bool),
-                       polygons=polys, eo=e2, ei=e2, elen=np.zeros(0), ebox=np.zeros((0, 4)),
-                       pbox=np.zeros((0, 4)))
-        polys = _orient(shapely.polygons(shapely.get_exterior_ring(polys)))
+            return cls.from_coords(np.zeros((0, 2)), np.zeros(0, dtype=np.int64), n_rings=0)
         coords, ring_idx = shapely.get_coordinates(shapely.get_exterior_ring(polys),
                                                    return_index=True)
-        # drop each ring's closing vertex
-        last = np.r_[ring_idx[1:] != ring_idx[:-1], True]
-        keep = ~last
-        coords, ring_idx = coords[keep], ring_idx[keep]
-        # drop repeated consecutive vertices
-        same = np.r_[False, (np.all(coords[1:] == coords[:-1], axis=1))
-                     & (ring_idx[1:] == ring_idx[:-1])]
-        coords, ring_idx = coords[~same], ring_idx[~same]
-        n = len(coords)
-        idx = np.arange(n)
-        starts = np.r_[0, np.nonzero(ring_idx[1:] != ring_idx[:-1])[0] + 1]
-        ends = np.r_[starts[1:], n]
-        first = np.repeat(starts, ends - starts)
-        lastv = np.repeat(ends - 1, ends - starts)
-        nxt = np.where(idx == lastv, first, idx + 1)
-        prv = np.where(idx == first, lastv, idx - 1)
-        eo = coords[nxt] - coords
-        elen = np.hypot(eo[:, 0], eo[:, 1])
-        eo = eo / elen[:, None]
-        ei = coords[prv] - coords
-        ei = ei / np.hypot(ei[:, 0], ei[:, 1])[:, None]
-        convex = _cross(eo, ei) > TOL_SIN
-        e1 = coords[nxt]
-        ebox = np.column_stack([np.minimum(coords[:, 0], e1[:, 0]) - TOL_M,
-                                np.minimum(coords[:, 1], e1[:, 1]) - TOL_M,
-                                np.maximum(coords[:, 0], e1[:, 0]) + TOL_M,
-                                np.maximum(coords[:, 1], e1[:, 1]) + TOL_M])
-        return cls(verts=coords, nxt=nxt, prv=prv, owner=ring_idx.astype(np.int64),
-                   convex=convex, polygons=polys, eo=eo, ei=ei, elen=elen, ebox=ebox,
-                   pbox=shapely.bounds(polys))
+        return cls.from_coords(coords, ring_idx, n_rings=len(polys))
+
+    @property
+    def polygons(self) -> np.ndarray:
+        """Shapely polygons of the rings (counter-clockwise, no holes)."""
+        polys = self._cache.get("polygons")
+        if polys is None:
+            if self.n_rings == 0:
+                polys = np.zeros(0, dtype=object)
+            else:
+                polys = shapely.polygons(shapely.linearrings(self.verts, indices=self.owner))
+            self._cache["polygons"] = polys
+        return polys
+
+    def subset(self, rings: np.ndarray) -> RingSet:
+        """The rings listed (renumbered 0..len-1 in the order given, which must be increasing)."""
+        rings = np.asarray(rings, dtype=np.int64)
+        mask = np.zeros(self.n_rings, dtype=bool)
+        mask[rings] = True
+        keep = mask[self.owner]
+        newpos = np.cumsum(keep) - 1
+        renum = np.full(self.n_rings, -1, dtype=np.int64)
+        renum[rings] = np.arange(len(rings))
+        out = RingSet(verts=self.verts[keep], nxt=newpos[self.nxt[keep]],
+                      prv=newpos[self.prv[keep]], owner=renum[self.owner[keep]],
+                      n_rings=len(rings), convex=self.convex[keep], eo=self.eo[keep],
+                      ei=self.ei[keep], elen=self.elen[keep], ebox=self.ebox[keep],
+                      pbox=self.pbox[rings])
+        if "polygons" in self._cache:
+            out._cache["polygons"] = self._cache["polygons"][rings]
+        return out
+
+    @staticmethod
+    def concat(parts: Sequence[RingSet]) -> RingSet:
+        parts = [p for p in parts if p.n_rings]
+        if not parts:
+            return RingSet.from_coords(np.zeros((0, 2)), np.zeros(0, dtype=np.int64), n_rings=0)
+        if len(parts) == 1:
+            return parts[0]
+        voff = np.cumsum([0] + [len(p.verts) for p in parts])
+        roff = np.cumsum([0] + [p.n_rings for p in parts])
+        out = RingSet(
+            verts=np.concatenate([p.verts for p in parts]),
+            nxt=np.concatenate([p.nxt + o for p, o in zip(parts, voff)]),
+            prv=np.concatenate([p.prv + o for p, o in zip(parts, voff)]),
+            owner=np.concatenate([p.owner + o for p, o in zip(parts, roff)]),
+            n_rings=int(roff[-1]),
+            convex=np.concatenate([p.convex for p in parts]),
+            eo=np.concatenate([p.eo for p in parts]), ei=np.concatenate([p.ei for p in parts]),
+            elen=np.concatenate([p.elen for p in parts]),
+            ebox=np.concatenate([p.ebox for p in parts]),
+            pbox=np.concatenate([p.pbox for p in parts]))
+        if all("polygons" in p._cache for p in parts):
+            out._cache["polygons"] = np.concatenate([p._cache["polygons"] for p in parts])
+        return out
 
     def __len__(self) -> int:
         return len(self.verts)
 
     def edge_tree(self) -> shapely.STRtree:
-        if not self._tree:
+        tree = self._cache.get("tree")
+        if tree is None:
             lines = shapely.linestrings(np.stack([self.verts, self.verts[self.nxt]], axis=1))
-            self._tree.append(shapely.STRtree(lines))
-        return self._tree[0]
+            tree = shapely.STRtree(lines)
+            self._cache["tree"] = tree
+        return tree
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -220,7 +337,7 @@ def _blocking_chunk(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | 
         if ends is not None:
             free_ends &= np.asarray(ends) < 0
     k = np.nonzero(free_ends)[0]
-    if len(k) and len(rs.polygons):
+    if len(k) and rs.n_rings:
         mid = 0.5 * (a[k] + b[k])
         pb = rs.pbox
         near = (mid[:, None, 0] > pb[:, 0]) & (mid[:, None, 0] < pb[:, 2]) & \
@@ -384,7 +501,7 @@ def shortest_path(polygons: Sequence, s: np.ndarray, t: np.ndarray) -> np.ndarra
     p = _graph_path(g, s, t)
     if p is None:
         raise NoPathError(f"no path from {tuple(np.round(s, 3))} to {tuple(np.round(t, 3))} "
-                          f"among {len(rs.polygons)} obstacles: the target is enclosed or the "
+                          f"among {rs.n_rings} obstacles: the target is enclosed or the "
                           f"start is boxed in")
     return p
 
@@ -428,8 +545,8 @@ def _merge(polys: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
     if len(multi):
         order = multi[np.argsort(labels[multi], kind="stable")]
         lab = labels[order]
-        cut = np.r_[0, np.nonzero(lab[1:] != lab[:-1])[0] + 1, len(lab)]
-        for a, b in zip(cut[:-1], cut[1:]):
+        starts, ends = _ring_bounds(lab)
+        for a, b in zip(starts, ends):
             geom = shapely.union_all(polys[order[a:b]])
             for part in shapely.get_parts(geom):
                 if shapely.get_type_id(part) == 3 and part.area > 0:
@@ -459,17 +576,25 @@ class PlaneWorld:
     extension : "touching" or "none" (see the module docstring).
     """
 
-    def __init__(self, sections: Sequence, *, node_ok: Callable[[np.ndarray], np.ndarray] | None
-                 = None, extension: str = "touching") -> None:
-        self.sections = np.asarray(sections, dtype=object)
+    def __init__(self, sections: Sequence | RingSet, *,
+                 node_ok: Callable[[np.ndarray], np.ndarray] | None = None,
+                 extension: str = "touching") -> None:
+        if isinstance(sections, RingSet):
+            self.atoms = sections
+        else:
+            self.atoms = RingSet.from_polygons(np.asarray(sections, dtype=object))
         self.extension = extension
         self.node_ok = node_ok
-        self.atoms = RingSet.from_polygons(self.sections)
         self._labels: np.ndarray | None = None
-        self._blobs: dict[int, np.ndarray] = {}
+        self._blobs: dict[int, RingSet] = {}
         self._graphs: dict[frozenset, _Graph] = {}
         self._core_cache: dict[tuple[bytes, bytes], np.ndarray] = {}
         self.core_calls = 0
+
+    @property
+    def sections(self) -> np.ndarray:
+        """The cross-sections as shapely polygons."""
+        return self.atoms.polygons
 
     # -- helpers ---------------------------------------------------------------------------
 
@@ -498,23 +623,26 @@ class PlaneWorld:
                 np.zeros(0, dtype=np.int64)
         return np.array(sorted(hit), dtype=np.int64)
 
-    def _group_polygons(self, members: frozenset) -> np.ndarray:
-        if self.extension != "touching":
-            return _merge(self.atoms.polygons[sorted(members)])
-        out = []
-        for g in sorted(members):
-            blob = self._blobs.get(g)
-            if blob is None:
-                idx = np.nonzero(self.labels == g)[0]
-                blob = _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64))
-                self._blobs[g] = blob
-            out.append(blob)
-        return np.concatenate(out) if out else np.zeros(0, dtype=object)
+    def _blob(self, group: int) -> RingSet:
+        """The merged outline of one group (touching rule), cached."""
+        blob = self._blobs.get(group)
+        if blob is None:
+            idx = np.nonzero(self.labels == group)[0]
+            if len(idx) == 1:
+                blob = self.atoms.subset(idx)
+            else:
+                blob = RingSet.from_polygons(
+                    _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64)))
+            self._blobs[group] = blob
+        return blob
 
     def _graph(self, members: frozenset) -> _Graph:
         g = self._graphs.get(members)
         if g is None:
-            rs = RingSet.from_polygons(self._group_polygons(members))
+            if self.extension == "touching":
+                rs = RingSet.concat([self._blob(m) for m in sorted(members)])
+            else:
+                rs = RingSet.from_polygons(_merge(self.atoms.polygons[sorted(members)]))
             mask = rs.convex.copy()
             if self.node_ok is not None and len(rs):
                 mask &= self.node_ok(rs.verts)
@@ -595,9 +723,9 @@ class PlaneWorld:
     def exact(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
         """The exact shortest path among every obstacle of the plane."""
         self.core_calls += 1
-        members = range(len(self.atoms.polygons))
+        members = range(self.atoms.n_rings)
         if self.extension == "touching":
-            members = np.unique(self.labels) if len(self.atoms.polygons) else []
+            members = np.unique(self.labels) if self.atoms.n_rings else []
         g = self._graph(frozenset(int(m) for m in members))
         p = _graph_path(g, np.asarray(s, dtype=float), np.asarray(t, dtype=float))
         if p is None:

@@ -108,7 +108,7 @@ def test_bad_flag_values_exit_2(tmp_path, capsys):
 def test_console_script_runs_without_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mavlink_bridge", "plan",
                         str(scenario_file(tmp_path, start=[50.0, 0.0, 20.0]))],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -24,7 +25,7 @@ def sampled_clearance(s: Scenario, w: np.ndarray, step_m: float = 0.5) -> float:
     """Smallest distance from points every ``step_m`` along the path to any obstacle: a second,
     cruder check than verify_path's exact one."""
     pts = [w[:1]]
-    for a, b in zip(w[:-1], w[1:]):
+    for a, b in itertools.pairwise(w):
         n = max(2, int(np.linalg.norm(b - a) / step_m) + 1)
         pts.append(a + np.linspace(0, 1, n)[1:, None] * (b - a))
     pts = np.concatenate(pts)

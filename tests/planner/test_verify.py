@@ -17,8 +17,8 @@ BOX = [[40.0, -10.0], [60.0, -10.0], [60.0, 10.0], [40.0, 10.0]]
 
 def scen(clearance=2.0, **kw):
     o = Obstacle(id=9, footprint=BOX, base=0.0, top=50.0)
-    d = dict(start=[0.0, 0.0, 20.0], target=[100.0, 0.0, 20.0], obstacles=(o,),
-             clearance=clearance, min_alt=5.0, max_alt=300.0)
+    d = {"start": [0.0, 0.0, 20.0], "target": [100.0, 0.0, 20.0], "obstacles": (o,),
+         "clearance": clearance, "min_alt": 5.0, "max_alt": 300.0}
     d.update(kw)
     return Scenario(**d)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -22,7 +23,7 @@ def sq(x0, y0, x1, y1):
 def path_is_free(path, polygons, tol=1e-6):
     """Reference check with shapely: no segment meets a polygon shrunk by ``tol`` (the
     planner's visibility test counts points within 1e-7 m of a boundary as on it)."""
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         line = shapely.LineString([a, b])
         for p in polygons:
             core = p.buffer(-tol)
