@@ -95,24 +95,30 @@ class TransferConfig:
         ``adaptive`` is False).
     min_timeout_s, max_timeout_s : bounds of the adaptive timeout.
     max_retries : retransmissions allowed per step (MAVLINK.md: 5).
-    min_step_s : a step is given up no sooner than this after its first transmission, even when
-        its retries ran out faster, so that the vehicle's own re-requests (ArduPilot: after
-        1 s, PX4: after 250 ms) still count.
+    min_step_s : a step of an upload is given up no sooner than this after its first
+        transmission, even when its retries ran out faster, so that the vehicle's own
+        re-requests (ArduPilot: after 1 s, PX4: after 250 ms) still count.
+    min_step_ours_s : the same for the steps we drive (download, clear, set current): on a
+        fast link the retries are over in a fraction of a second, and a vehicle that stalls
+        that long still answers.
     adaptive : measure the round-trip time and set the timeout from it.
     backoff : double the timeout from the third attempt of a step on.
     """
 
     timeout_s: float = 0.5
-    min_timeout_s: float = 0.01
+    min_timeout_s: float = 0.005
     max_timeout_s: float = 1.5
     max_retries: int = 5
     min_step_s: float = 1.5
+    min_step_ours_s: float = 0.5
     adaptive: bool = True
     backoff: bool = True
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.min_step_s, (int, float)) and self.min_step_s >= 0):
-            raise BridgeInputError(f"min_step_s: must be >= 0 s, got {self.min_step_s!r}")
+        for name in ("min_step_s", "min_step_ours_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise BridgeInputError(f"{name}: must be >= 0 s, got {v!r}")
         for name in ("timeout_s", "min_timeout_s", "max_timeout_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -461,7 +467,8 @@ class MissionTransfer:
         TransferRejected with that code, not a timeout.
         """
         if self._retries >= self.config.max_retries:
-            give_up_s = self._step_started_s + self.config.min_step_s
+            give_up_s = self._step_started_s + (self.config.min_step_s if self._vehicle_driven()
+                                                else self.config.min_step_ours_s)
             if now_s < give_up_s and why == "timeout":
                 self.deadline_s = give_up_s  # no more copies; wait for the vehicle's own retry
                 return []

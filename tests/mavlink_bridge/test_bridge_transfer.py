@@ -45,7 +45,8 @@ from mavlink_bridge.transfer import (
 
 ME = (245, 191)
 VEHICLE = {"target_system": 1, "target_component": 1}
-FIXED = TransferConfig(timeout_s=0.5, adaptive=False, backoff=False, min_step_s=0.0)
+FIXED = TransferConfig(timeout_s=0.5, adaptive=False, backoff=False, min_step_s=0.0,
+                       min_step_ours_s=0.0)
 
 
 def items(n, mission_type=0):
