@@ -315,10 +315,16 @@ def _blocking_chunk(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray | 
         ld = lall[seg]
         r0 = rs.verts[edge] - a[seg]  # from the segment's start to the edge's start
         eu = rs.eo[edge]
-        dxe = _cross(d, eu)
-        o1 = _cross(d, r0) / ld  # signed distances of the edge's ends from the segment's line
+        dxe = d[:, 0] * eu[:, 1] - d[:, 1] * eu[:, 0]
+        # signed distances of the edge's ends from the segment's line
+        o1 = (d[:, 0] * r0[:, 1] - d[:, 1] * r0[:, 0]) / ld
         o2 = o1 + dxe * rs.elen[edge] / ld
-        o3 = -_cross(eu, r0)  # signed distances of the segment's ends from the edge's line
+        # only edges with ends on both sides, or a start on the line, can block: keep those
+        keep = np.nonzero((o1 * o2 < 0.0) | (np.abs(o1) <= TOL_M))[0]
+        seg, edge = seg[keep], edge[keep]
+        d, ld, r0, eu, dxe, o1, o2 = d[keep], ld[keep], r0[keep], eu[keep], dxe[keep], \
+            o1[keep], o2[keep]
+        o3 = eu[:, 1] * r0[:, 0] - eu[:, 0] * r0[:, 1]  # the segment's ends from the edge's line
         o4 = o3 - dxe
         hit = (((o1 > TOL_M) & (o2 < -TOL_M)) | ((o1 < -TOL_M) & (o2 > TOL_M))) & \
               (((o3 > TOL_M) & (o4 < -TOL_M)) | ((o3 < -TOL_M) & (o4 > TOL_M)))
@@ -559,6 +565,10 @@ def _length(p: np.ndarray) -> float:
     return float(np.hypot(d[:, 0], d[:, 1]).sum())
 
 
+#: Groups of at most this many touching/overlapping sections are not merged (see _blob).
+_SMALL_GROUP = 8
+
+
 class Pruned(Exception):
     """BLOVL stopped early: its path could not be shorter than the bound it was given."""
 
@@ -623,27 +633,45 @@ class PlaneWorld:
                 np.zeros(0, dtype=np.int64)
         return np.array(sorted(hit), dtype=np.int64)
 
-    def _blob(self, group: int) -> RingSet:
-        """The merged outline of one group (touching rule), cached."""
-        blob = self._blobs.get(group)
-        if blob is None:
+    def _blob(self, group: int) -> tuple[RingSet, np.ndarray]:
+        """One group's obstacles (touching rule) and which of their vertices may be nodes.
+
+        A small group keeps its sections as they are: a shortest path never bends at the notches
+        where overlapping sections cross (they are concave), so no union is needed, only the
+        vertices inside or on another section of the group are no nodes (which also keeps every
+        node off other obstacles' boundaries, as the visibility test needs). A large group (a
+        city block of row houses) is merged into one outline, which has far fewer vertices.
+        """
+        got = self._blobs.get(group)
+        if got is None:
             idx = np.nonzero(self.labels == group)[0]
-            if len(idx) == 1:
-                blob = self.atoms.subset(idx)
+            if len(idx) <= _SMALL_GROUP:
+                rs = self.atoms.subset(idx)
+                ok = rs.convex.copy()
+                if len(idx) > 1:
+                    polys = rs.polygons
+                    near = shapely.dwithin(shapely.points(rs.verts)[:, None], polys[None, :],
+                                           TOL_M)
+                    near[np.arange(len(rs)), rs.owner] = False
+                    ok &= ~near.any(axis=1)
             else:
-                blob = RingSet.from_polygons(
+                rs = RingSet.from_polygons(
                     _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64)))
-            self._blobs[group] = blob
-        return blob
+                ok = rs.convex.copy()
+            got = (rs, ok)
+            self._blobs[group] = got
+        return got
 
     def _graph(self, members: frozenset) -> _Graph:
         g = self._graphs.get(members)
         if g is None:
             if self.extension == "touching":
-                rs = RingSet.concat([self._blob(m) for m in sorted(members)])
+                parts = [self._blob(m) for m in sorted(members)]
+                rs = RingSet.concat([p[0] for p in parts])
+                mask = np.concatenate([p[1] for p in parts]) if parts else rs.convex.copy()
             else:
                 rs = RingSet.from_polygons(_merge(self.atoms.polygons[sorted(members)]))
-            mask = rs.convex.copy()
+                mask = rs.convex.copy()
             if self.node_ok is not None and len(rs):
                 mask &= self.node_ok(rs.verts)
             g = _build_graph(rs, mask)
