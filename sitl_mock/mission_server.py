@@ -405,13 +405,19 @@ class MissionServer:
         handler = getattr(self, _TRANSITIONS[(self._state, event)])
         before = self._state
         out = handler(msg, src, now_s)
-        if self._state is not before:
-            logger.debug("%s -> %s on %s from %s", before.value, self._state.value,
-                         msg.get_type(), src)
+        if logger.isEnabledFor(logging.DEBUG):
+            logger.debug("%s seq %s from %s in %s -> %s", msg.get_type(), getattr(msg, "seq", "-"),
+                         src, before.value, [_describe(m) for m in out])
         return out
 
     def poll(self, now_s: float) -> list[Message]:
         """Re-request a lost item or give up on a silent partner."""
+        out = self._poll(now_s)
+        if out and logger.isEnabledFor(logging.DEBUG):
+            logger.debug("timer -> %s", [_describe(m) for m in out])
+        return out
+
+    def _poll(self, now_s: float) -> list[Message]:
         up = self._upload
         if up is not None:
             if now_s - up.last_good_s >= self.give_up_after_s:
@@ -749,3 +755,14 @@ class MissionServer:
     @staticmethod
     def _text(severity: int, text: str) -> list[Message]:
         return [mav.MAVLink_statustext_message(severity, text.encode()[:50], 0, 0)]
+
+
+def _describe(msg: Message) -> str:
+    kind = msg.get_type()
+    if kind == "MISSION_ACK":
+        return f"{kind} {mav.enums['MAV_MISSION_RESULT'][msg.type].name}"
+    if hasattr(msg, "seq"):
+        return f"{kind} {msg.seq}"
+    if hasattr(msg, "count"):
+        return f"{kind} {msg.count}"
+    return kind

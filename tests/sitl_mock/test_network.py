@@ -1,0 +1,297 @@
+"""The running mock (``python -m sitl_mock``) over loopback UDP, with pymavlink as the client.
+
+Every wait is for a MAVLink message or for the process to exit, with a timeout.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import pytest
+from shapely.geometry import LineString, Polygon
+
+from sitl_mock.geo import LocalFrame
+from sitl_mock.track import read_track
+
+from .procs import MAVLINK_SILENCE_S, running_mock
+
+pytestmark = pytest.mark.network
+
+HOME = (47.397742, 8.545594, 488.0)
+FRAME = LocalFrame(*HOME)
+KEY = bytes(range(32))
+
+
+class Gcs:
+    """A pymavlink (mavutil) ground station listening on a free UDP port of 127.0.0.1."""
+
+    def __init__(self, mavutil, url: str = "udpin:127.0.0.1:0", sysid: int = 245) -> None:
+        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=190,
+                                               dialect="common")
+        self.mav = self.conn.mav
+        self.port = self.conn.port.getsockname()[1]
+
+    def expect(self, kind, timeout_s: float = MAVLINK_SILENCE_S, where=lambda m: True):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            msg = self.conn.recv_match(type=kind, blocking=True, timeout=0.2)
+            if msg is not None and where(msg):
+                return msg
+        raise AssertionError(f"no {kind} within {timeout_s} s")
+
+    def command(self, command: int, *params: float, timeout_s: float = 5.0):
+        p = list(params) + [0.0] * (7 - len(params))
+        self.mav.command_long_send(1, 1, command, 0, *p)
+        return self.expect("COMMAND_ACK", timeout_s, lambda m: m.command == command)
+
+    def arm_when_ready(self, timeout_s: float = 15.0):
+        """Arm, asking again after each refusal (as a pilot would) until it is accepted."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if self.command(400, 1).result == 0:
+                return
+            self.expect("HEARTBEAT")  # the next heartbeat, then ask again
+        raise AssertionError("the vehicle never accepted arming")
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+@pytest.fixture
+def mavutil(monkeypatch):
+    monkeypatch.setenv("MAVLINK20", "1")
+    from pymavlink import mavutil as module
+    return module
+
+
+@pytest.fixture
+def gcs(mavutil):
+    g = Gcs(mavutil)
+    yield g
+    g.close()
+
+
+def upload(gcs: Gcs, items: list[tuple], mission_type: int = 0, request: str | None = None):
+    """Upload (frame, command, lat, lon, z, param1) tuples as the vehicle asks for them."""
+    gcs.mav.mission_count_send(1, 1, len(items), mission_type)
+    kinds = ["MISSION_REQUEST", "MISSION_REQUEST_INT"]
+    while True:
+        msg = gcs.expect(kinds + ["MISSION_ACK"])
+        if msg.get_type() == "MISSION_ACK":
+            return msg
+        if request is not None:
+            assert msg.get_type() == request
+        frame, command, lat, lon, z, p1 = items[msg.seq]
+        gcs.mav.mission_item_int_send(1, 1, msg.seq, frame, command, int(msg.seq == 1), 1, p1,
+                                      0, 0, 0, round(lat * 1e7), round(lon * 1e7), z,
+                                      mission_type)
+
+
+def download(gcs: Gcs, mission_type: int = 0) -> list:
+    gcs.mav.mission_request_list_send(1, 1, mission_type)
+    n = gcs.expect("MISSION_COUNT").count
+    items = []
+    for seq in range(n):
+        gcs.mav.mission_request_int_send(1, 1, seq, mission_type)
+        items.append(gcs.expect("MISSION_ITEM_INT", where=lambda m, seq=seq: m.seq == seq))
+    gcs.mav.mission_ack_send(1, 1, 0, mission_type)
+    return items
+
+
+def waypoints(legs, takeoff_m=10.0) -> list[tuple]:
+    """ArduPilot's mission: home, takeoff, then (east, north, rel_alt) waypoints."""
+    items = [(0, 16, *HOME, 0.0), (6, 22, HOME[0], HOME[1], takeoff_m, 0.0)]
+    for e, n, up in legs:
+        lat, lon = FRAME.to_geodetic(e, n)
+        items.append((6, 16, lat, lon, up, 0.0))
+    return items
+
+
+def fly(gcs: Gcs, legs):
+    ack = upload(gcs, waypoints(legs))
+    assert ack.type == 0
+    gcs.arm_when_ready()
+    assert gcs.command(300).result == 0  # MAV_CMD_MISSION_START
+    last = len(legs) + 1
+    gcs.expect("MISSION_ITEM_REACHED", 30.0, lambda m: m.seq == last)
+    return last
+
+
+# --------------------------------------------------------------------------- identity
+
+
+@pytest.mark.parametrize("flavour, autopilot", [("ardupilot", 3), ("px4", 12)])
+def test_first_heartbeat_says_who_it_is(gcs, flavour, autopilot):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--flavour", flavour):
+        hb = gcs.expect("HEARTBEAT")
+        assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
+        assert (hb.type, hb.autopilot) == (2, autopilot)
+        version = gcs.command(512, 148)  # REQUEST_MESSAGE AUTOPILOT_VERSION
+        assert version.result == 0
+        caps = gcs.expect("AUTOPILOT_VERSION").capabilities
+        assert caps & 4  # MAV_PROTOCOL_CAPABILITY_MISSION_INT
+
+
+def test_arming_is_refused_at_first_with_a_prearm_text(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "5"):
+        gcs.expect("HEARTBEAT")
+        ack = gcs.command(400, 1)
+        assert ack.result == 4  # MAV_RESULT_FAILED
+        text = gcs.expect("STATUSTEXT", where=lambda m: m.text.startswith("PreArm"))
+        assert text.severity <= 3
+        gcs.arm_when_ready()
+        gcs.expect("HEARTBEAT", where=lambda m: m.base_mode & 128)
+
+
+# --------------------------------------------------------------------------- missions
+
+
+@pytest.mark.parametrize("flavour, asks_with", [("ardupilot", "MISSION_REQUEST"),
+                                                ("px4", "MISSION_REQUEST_INT")])
+def test_pymavlink_upload_and_download_of_each_type(gcs, flavour, asks_with):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--flavour", flavour):
+        gcs.expect("HEARTBEAT")
+        mission = waypoints([(0, 40, 10), (40, 40, 12)])
+        fence = [(0, 5002, *FRAME.to_geodetic(e, n), 0.0, 4.0)
+                 for e, n in ((10, 10), (20, 10), (20, 20), (10, 20))]
+        rally = [(6, 5100, *FRAME.to_geodetic(-30, 5), 15.0, 0.0)]
+        for mission_type, items in ((0, mission), (1, fence), (2, rally)):
+            ack = upload(gcs, items, mission_type, request=asks_with)
+            assert (ack.type, ack.mission_type) == (0, mission_type)
+            back = download(gcs, mission_type)
+            assert len(back) == len(items)
+            for (frame, command, lat, lon, z, _p1), got in zip(items, back):
+                if flavour == "ardupilot" and mission_type == 0 and got.seq == 0:
+                    assert (got.x, got.y, got.z) == (473977420, 85455940, 488.0)  # real home
+                    continue
+                assert (got.command, got.x, got.y) == (command, round(lat * 1e7), round(lon * 1e7))
+                assert got.z == pytest.approx(z, abs=0.005)
+
+
+def test_flight_plan_received_is_announced(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}"):
+        gcs.expect("HEARTBEAT")
+        assert upload(gcs, waypoints([(0, 30, 10)])).type == 0
+        gcs.expect("STATUSTEXT", where=lambda m: m.text == "Flight plan received")
+
+
+# --------------------------------------------------------------------------- flight
+
+
+def test_flown_track_goes_round_an_obstacle_and_never_enters_it(gcs, tmp_path):
+    track = tmp_path / "track.jsonl"
+    # A block between home and the goal; the plan goes round its north-west corner.
+    block = Polygon([(10, 10), (90, 10), (90, 90), (10, 90)])
+    legs = [(0, 100, 15), (100, 100, 15)]
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "20",
+                      "--speed", "10", "--track", str(track)) as mock:
+        gcs.expect("HEARTBEAT")
+        fly(gcs, legs)
+        assert mock.stop() == 0
+    records = read_track(str(track))
+    assert records and {"t_s", "lat", "lon", "alt_m", "rel_alt_m", "east_m", "north_m",
+                        "mode", "armed", "seq"} <= set(records[0])
+    path = LineString([(r["east_m"], r["north_m"]) for r in records])
+    assert not path.intersects(block)
+    end = records[-1]
+    assert math.dist((end["east_m"], end["north_m"]), (100, 100)) <= 2.5
+    assert end["rel_alt_m"] == pytest.approx(15.0, abs=2.0)
+    lat, lon = FRAME.to_geodetic(end["east_m"], end["north_m"])
+    assert (end["lat"], end["lon"]) == pytest.approx((lat, lon), abs=1e-8)
+
+
+def test_wind_flag_pushes_the_vehicle_off_its_line(gcs, tmp_path):
+    track = tmp_path / "track.jsonl"
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "20",
+                      "--speed", "6", "--wind=4,0", "--seed", "3", "--track", str(track)) as mock:
+        gcs.expect("HEARTBEAT")
+        last = fly(gcs, [(0, 0, 10), (0, 150, 10)])
+        assert mock.stop() == 0
+    leg = [r for r in read_track(str(track)) if r["seq"] == last]
+    assert max(abs(r["east_m"]) for r in leg) > 1.5
+
+
+# --------------------------------------------------------------------------- links
+
+
+def test_signing_key_makes_it_ignore_unsigned_messages(mavutil):
+    gcs = Gcs(mavutil)
+    try:
+        with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--signing-key",
+                          KEY.hex()) as mock:
+            hb = gcs.expect("HEARTBEAT")
+            assert hb.get_msgbuf()[2] & 0x01  # MAVLINK_IFLAG_SIGNED: it signs what it sends
+            # Unsigned: no answer, while heartbeats keep coming.
+            gcs.mav.command_long_send(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
+            for _ in range(2):
+                gcs.expect("HEARTBEAT")
+            assert gcs.conn.recv_match(type="COMMAND_ACK", blocking=False) is None
+            gcs.conn.setup_signing(KEY, sign_outgoing=True)
+            assert gcs.command(512, 148).result == 0
+            assert gcs.expect("HEARTBEAT").get_signed()  # and with our key
+            assert mock.stop() == 0
+            assert "rejected 1 unsigned" in mock.stderr
+    finally:
+        gcs.close()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signals_end_it_cleanly(gcs, sig):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}") as mock:
+        gcs.expect("HEARTBEAT")
+        assert mock.stop(sig) == 0
+        assert f"({signal.Signals(sig).name})" in mock.stderr
+
+
+def test_duration_ends_it_by_itself(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--duration", "1.5") as mock:
+        gcs.expect("HEARTBEAT")
+        assert mock.wait(10.0) == 0
+        assert "stopped after 1." in mock.stderr
+
+
+def test_udpin_link_answers_whoever_speaks_first(mavutil):
+    from .procs import free_udp_port
+    port = free_udp_port()
+    with running_mock("--link", f"udpin:127.0.0.1:{port}") as mock:
+        gcs = Gcs(mavutil, f"udpout:127.0.0.1:{port}")
+        try:
+            end = time.monotonic() + MAVLINK_SILENCE_S
+            hb = None
+            while hb is None and time.monotonic() < end:
+                gcs.mav.heartbeat_send(6, 8, 0, 0, 0)  # until the mock is up and hears it
+                hb = gcs.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.3)
+            assert hb is not None and hb.get_srcSystem() == 1
+            assert "listening on udpin" in mock.stderr
+        finally:
+            gcs.close()
+
+
+def test_several_links_each_get_the_vehicle(mavutil):
+    a, b = Gcs(mavutil), Gcs(mavutil, sysid=246)
+    try:
+        with running_mock("--link", f"udpout:127.0.0.1:{a.port}", "--link",
+                          f"udpout:127.0.0.1:{b.port}"):
+            assert a.expect("HEARTBEAT").get_srcSystem() == 1
+            assert b.expect("HEARTBEAT").get_srcSystem() == 1
+            assert b.command(512, 242).result == 0
+    finally:
+        a.close()
+        b.close()
+
+
+def test_total_loss_lets_nothing_through(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--loss", "1",
+                      "--duration", "1.5") as mock:
+        assert mock.wait(10.0) == 0
+        assert gcs.conn.recv_match(blocking=False) is None
+        assert "out: dropped 0" not in mock.stderr and "dropped" in mock.stderr
+
+
+def test_blovl_sim_runs_the_same_mock(gcs):
+    with running_mock("sim", "--link", f"udpout:127.0.0.1:{gcs.port}", "--flavour", "px4",
+                      "--duration", "1.5", module="mavlink_bridge") as mock:
+        assert gcs.expect("HEARTBEAT").autopilot == 12
+        assert mock.wait(10.0) == 0
