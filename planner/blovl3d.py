@@ -91,6 +91,11 @@ def _plane_stats(frame: PlaneFrame, path2: np.ndarray, angle: float) -> dict:
 
 
 def _altitude_filter(frame: PlaneFrame, scenario: Scenario):
+    """The altitude bounds as obstacles of the plane: z < min_alt and z > max_alt are two
+    half-planes of each rotated plane. The band between them is convex, so a segment between two
+    points inside it stays inside: it is enough that every path vertex lies in the band. (The
+    points where an obstacle meets a bound are never bends of a shortest path: the free space is
+    convex there.) So the bounds act by removing the vertices outside the band from the graph."""
     lo = scenario.min_alt - 1e-9
     hi = math.inf if scenario.max_alt is None else scenario.max_alt + 1e-9
 
