@@ -5,7 +5,8 @@ this module builds the parser, configures logging and turns errors into one line
 
 - 0 success
 - 1 a MAVLink operation failed (BridgeError)
-- 2 bad input: a scenario, plan, flag or file that is invalid (ScenarioError, usage errors)
+- 2 bad input: a scenario, plan, flag or file that is invalid (ScenarioError, BridgeInputError,
+  usage errors)
 - 3 no path found (NoPathError) or another planning failure
 """
 
@@ -18,7 +19,7 @@ import sys
 from planner.errors import NoPathError, PlanningError, ScenarioError
 
 from . import cli_mission, cli_planner, cli_scenario, cli_sim
-from .errors import BridgeError
+from .errors import BridgeError, BridgeInputError
 
 __all__ = ["build_parser", "main"]
 
@@ -51,6 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     except PlanningError as exc:
         print(f"blovl: planning failed: {exc}", file=sys.stderr)
         return 3
+    except BridgeInputError as exc:
+        print(f"blovl: error: {exc}", file=sys.stderr)
+        return 2
     except BridgeError as exc:
         print(f"blovl: error: {exc}", file=sys.stderr)
         return 1

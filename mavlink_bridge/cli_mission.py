@@ -1,9 +1,372 @@
-"""Subcommands of ``blovl`` (filled in by their issue)."""
+"""``blovl upload``, ``blovl download``, ``blovl export``, ``blovl clear``.
+
+``upload`` exits 0 only after the mission read back from the vehicle equals the one sent;
+otherwise the CLI prints one line (saying whether the vehicle's previous mission may be
+damaged) and exits 1. Bad input exits 2 before anything is sent.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import planner
+from planner import PlannerConfig
+
+from .errors import BridgeInputError, LinkError, TransferRejected, UploadError
+from .files import (
+    MissionFile,
+    format_of,
+    read_items_json,
+    read_mission_file,
+    write_geojson,
+    write_mission_file,
+)
+from .link import Identity, open_link, parse_signing_key, wait_for_autopilot
+from .mission import (
+    ALTITUDE_MODES,
+    FINAL_ACTIONS,
+    FLAVOURS,
+    FenceOptions,
+    MissionOptions,
+    fence_items,
+    to_mission_items,
+)
+from .protocol import MissionResult, MissionType
+from .session import Session
+from .transfer import MISSION_TYPE_NAMES, TransferConfig
+
+__all__ = ["register"]
+
+log = logging.getLogger(__name__)
+
+SIGNING_KEY_ENV = "BLOVL_SIGNING_KEY"
 
 
-def register(subparsers: "argparse._SubParsersAction") -> None:
+# -- arguments --------------------------------------------------------------------------------
+
+def _positive(kind: type, what: str):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what}: expected a number, got {text!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"{what}: must be > 0, got {text!r}")
+        return v
+    return parse
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def _add_link_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("connection")
+    g.add_argument("--connect", required=True, metavar="URL",
+                   help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD")
+    g.add_argument("--baud", type=_positive(int, "--baud"), default=None,
+                   help="baud rate of a serial device given without one (default 57600)")
+    g.add_argument("--role", choices=("companion", "gcs"), default="companion",
+                   help="companion: the vehicle's sysid and component 191 (default); gcs: "
+                        "255/190")
+    g.add_argument("--sysid", type=_positive(int, "--sysid"), default=None,
+                   help="our system id (default: the vehicle's as a companion, 255 as a gcs)")
+    g.add_argument("--target-system", type=_positive(int, "--target-system"), default=None,
+                   help="talk to the autopilot with this sysid (default: the first heard)")
+    g.add_argument("--signing-key", default=None, metavar="KEY",
+                   help=f"MAVLink 2 signing: 64 hex digits or a passphrase (or set "
+                        f"{SIGNING_KEY_ENV})")
+    g.add_argument("--wait", type=_positive(float, "--wait"), default=10.0, metavar="S",
+                   help="seconds to wait for the autopilot's heartbeat (default 10)")
+    g.add_argument("--timeout", type=_positive(float, "--timeout"), default=0.5, metavar="S",
+                   help="timeout of a step before the link is measured (default 0.5 s)")
+    g.add_argument("--retries", type=_nonneg_int, default=5,
+                   help="retries per step (default 5)")
+    g.add_argument("--attempts", type=_positive(int, "--attempts"), default=3,
+                   help="times a transfer that timed out is started again (default 3)")
+    g.add_argument("--flavour", choices=("auto", *FLAVOURS), default="auto",
+                   help="mission layout: from the autopilot's heartbeat (default) or forced")
+
+
+def _add_mission_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("mission")
+    g.add_argument("--planner", choices=planner.PLANNERS, default=None,
+                   help="planner for a scenario input (default: the planner's default)")
+    g.add_argument("--altitude", choices=ALTITUDE_MODES, default="relative",
+                   help="relative: above home, frame 6 (default); amsl: frame 5")
+    g.add_argument("--airborne", action="store_true",
+                   help="the vehicle is already flying: no NAV_TAKEOFF item")
+    g.add_argument("--acceptance-radius", type=float, default=2.0, metavar="M",
+                   help="NAV_WAYPOINT acceptance radius (default 2 m)")
+    g.add_argument("--speed", type=float, default=None, metavar="M_S",
+                   help="add DO_CHANGE_SPEED to this ground speed")
+    g.add_argument("--final", choices=FINAL_ACTIONS, default="none",
+                   help="end with NAV_LAND at the target or RTL (default none)")
+    g.add_argument("--fence", action="store_true",
+                   help="also the obstacles as fence exclusion polygons (from the scenario)")
+    g.add_argument("--inclusion-margin", type=float, default=None, metavar="M",
+                   help="with --fence: an inclusion box around everything, this much larger")
+    g.add_argument("--obstacles", default=None, metavar="SCENARIO",
+                   help="scenario whose obstacles make the fence when the input is a plan")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add this module's subcommands to the ``blovl`` parser."""
+    p = subparsers.add_parser(
+        "upload", help="upload a plan or scenario and verify it by downloading it back",
+        description="Plan a scenario (or take a plan, .plan, .waypoints or mission JSON), "
+                    "upload it to the vehicle and download it back to compare item by item. "
+                    "Exits 0 only when the vehicle holds exactly the mission sent.")
+    p.add_argument("source", metavar="PLAN_OR_SCENARIO",
+                   help="plan JSON, scenario JSON/GeoJSON, .plan, .waypoints or mission JSON")
+    _add_link_args(p)
+    _add_mission_args(p)
+    p.set_defaults(func=cmd_upload)
+
+    p = subparsers.add_parser("download", help="download the vehicle's mission, fence and rally",
+                              description="Download mission, fence and rally points.")
+    _add_link_args(p)
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="write them to FILE.plan, FILE.waypoints (mission only) or FILE.json")
+    p.add_argument("--types", default="mission,fence,rally",
+                   help="comma-separated mission types to download (default all three)")
+    p.set_defaults(func=cmd_download)
+
+    p = subparsers.add_parser("export", help="write a plan as .plan, .waypoints or GeoJSON",
+                              description="Turn a plan (or a scenario, planned first) into a "
+                                          "mission file, without a vehicle.")
+    p.add_argument("source", metavar="PLAN_OR_SCENARIO")
+    p.add_argument("--to", required=True, metavar="FILE",
+                   help="FILE.plan, FILE.waypoints, FILE.geojson or FILE.json")
+    p.add_argument("--flavour", choices=FLAVOURS, default="ardupilot",
+                   help="mission layout (default ardupilot)")
+    _add_mission_args(p)
+    p.set_defaults(func=cmd_export)
+
+    p = subparsers.add_parser("clear", help="clear the vehicle's mission, fence or rally")
+    _add_link_args(p)
+    p.add_argument("--type", choices=("mission", "fence", "rally", "all"), default="mission")
+    p.set_defaults(func=cmd_clear)
+
+
+# -- inputs -----------------------------------------------------------------------------------
+
+def _options(args: argparse.Namespace, flavour: str) -> MissionOptions:
+    return MissionOptions(flavour=flavour, altitude=args.altitude, takeoff=not args.airborne,
+                          acceptance_radius_m=args.acceptance_radius, speed_m_s=args.speed,
+                          final=args.final)
+
+
+def _load_source(args: argparse.Namespace) -> tuple[Any, Any, MissionFile | None]:
+    """(plan, scenario, mission file): a plan (planned from a scenario, which is kept for its
+    obstacles), or a mission file read as it is."""
+    path = Path(args.source)
+    suffix = path.suffix.lower()
+    if suffix in (".plan", ".waypoints", ".txt"):
+        return None, None, read_mission_file(path)
+    data = planner.io.read_json(path)
+    if isinstance(data, dict) and data.get("format") == "blovl-mission":
+        return None, None, read_items_json(path)
+    if isinstance(data, dict) and "waypoints" in data and "planner" in data:
+        plan = planner.load_plan(path)
+        scenario = planner.load_scenario(args.obstacles) if args.obstacles else None
+        return plan, scenario, None
+    scenario = planner.load_scenario(path)
+    config = PlannerConfig(planner=args.planner) if args.planner else PlannerConfig()
+    plan = planner.plan(scenario, config)
+    log.info("planned %s: %d waypoints, %.1f m", scenario.name, len(plan.waypoints),
+             plan.length_m)
+    return plan, scenario, None
+
+
+def _fence(args: argparse.Namespace, source: tuple) -> tuple:
+    plan, scenario, mf = source
+    if not args.fence:
+        return ()
+    if mf is not None:
+        if not mf.fence:
+            raise BridgeInputError(f"{args.source}: --fence, but the file has no fence")
+        return mf.fence
+    if scenario is None:
+        raise BridgeInputError(f"{args.source}: --fence needs the obstacles: give a scenario "
+                               "or --obstacles SCENARIO")
+    origin = plan.origin or scenario.origin
+    f = fence_items(scenario.obstacles, origin, path_enu=plan.waypoints,
+                    options=FenceOptions(inclusion_margin_m=args.inclusion_margin))
+    if f.skipped_ids:
+        print(f"blovl: note: the fence leaves out obstacles {', '.join(map(str, f.skipped_ids))}"
+              ": the path flies over or under them, and a fence polygon forbids the whole "
+              "column", file=sys.stderr)
+    return f.items
+
+
+def _build(args: argparse.Namespace, source: tuple, fence: tuple, flavour: str) -> MissionFile:
+    plan, scenario, mf = source
+    if mf is not None:
+        return MissionFile(mission=mf.mission, fence=fence, rally=mf.rally, home=mf.home,
+                           flavour=flavour)
+    origin = plan.origin or (scenario.origin if scenario is not None else None)
+    items = to_mission_items(plan, origin=origin, options=_options(args, flavour))
+    home = (origin.lat_deg, origin.lon_deg, origin.alt_m)
+    return MissionFile.from_items(items, flavour=flavour, fence=fence, home=home,
+                                  cruise_speed_m_s=args.speed or 5.0,
+                                  notes={"plan": plan, "scenario": scenario})
+
+
+# -- connecting -------------------------------------------------------------------------------
+
+def _connect(args: argparse.Namespace):
+    key_text = args.signing_key if args.signing_key is not None else os.environ.get(
+        SIGNING_KEY_ENV)
+    key = parse_signing_key(key_text) if key_text else None
+    identity = (Identity.gcs(args.sysid or 255) if args.role == "gcs"
+                else Identity.companion(args.sysid))
+    config = TransferConfig(timeout_s=args.timeout, max_retries=args.retries)
+    link = open_link(args.connect, baud=args.baud, identity=identity, signing_key=key)
+    try:
+        vehicle = wait_for_autopilot(link, timeout_s=args.wait, system=args.target_system)
+    except BaseException:
+        link.close()
+        raise
+    return link, vehicle, Session(link, vehicle, config=config)
+
+
+def _flavour(args: argparse.Namespace, vehicle: Any) -> str:
+    return vehicle.flavour if args.flavour == "auto" else args.flavour
+
+
+# -- commands ---------------------------------------------------------------------------------
+
+def cmd_upload(args: argparse.Namespace) -> int:
+    # Everything that can be refused before a byte is sent is checked first: the input, the
+    # options, the URL and the signing key. The layout depends on the flavour, so both are
+    # built when it is "auto".
+    source = _load_source(args)
+    fence = _fence(args, source)
+    built = {fl: _build(args, source, fence, fl) for fl in
+             (FLAVOURS if args.flavour == "auto" else (args.flavour,))}
+    try:
+        link, vehicle, session = _connect(args)
+    except LinkError as exc:
+        raise LinkError(f"{exc}; nothing was sent, the vehicle's mission is unchanged") from exc
+    with link:
+        flavour = _flavour(args, vehicle)
+        mf = built[flavour]
+        items = mf.mission_items(flavour)
+        report = session.upload_verified(items, flavour=flavour, attempts=args.attempts)
+        parts = [f"{report.count} mission items"]
+        retries, elapsed = report.retries, report.elapsed_s
+        for name, extra in (("fence", mf.fence), ("rally", mf.rally)):
+            if not extra:
+                continue
+            try:
+                r = session.upload_verified(list(extra), flavour=flavour,
+                                            attempts=args.attempts)
+            except UploadError as exc:
+                raise UploadError(f"the mission ({report.count} items) was uploaded and "
+                                  f"verified, but the {name} was not: {exc}",
+                                  mission_may_be_damaged=exc.mission_may_be_damaged) from exc
+            parts.append(f"{r.count} {name} items")
+            retries += r.retries
+            elapsed += r.elapsed_s
+    print(f"uploaded and verified {', '.join(parts)} on {flavour} vehicle "
+          f"{vehicle.system}/{vehicle.component} in {elapsed:.2f} s ({retries} retries)")
+    return 0
+
+
+def _types(text: str) -> list[int]:
+    names = {"mission": 0, "fence": 1, "rally": 2}
+    out = []
+    for t in (x.strip() for x in text.split(",") if x.strip()):
+        if t not in names:
+            raise BridgeInputError(f"--types: unknown mission type {t!r}; use mission, fence, "
+                                   "rally")
+        out.append(names[t])
+    if not out:
+        raise BridgeInputError("--types: name at least one of mission, fence, rally")
+    return out
+
+
+def cmd_download(args: argparse.Namespace) -> int:
+    types = _types(args.types)
+    if args.out:
+        format_of(args.out)  # refuse a bad name before connecting
+    link, vehicle, session = _connect(args)
+    got: dict[int, list] = {}
+    with link:
+        flavour = _flavour(args, vehicle)
+        for mt in types:
+            try:
+                got[mt] = session.download(mission_type=mt, attempts=args.attempts)
+            except TransferRejected as exc:
+                if mt != MissionType.MISSION and exc.result in (MissionResult.UNSUPPORTED,
+                                                                MissionResult.DENIED):
+                    print(f"blovl: note: the vehicle has no {MISSION_TYPE_NAMES[mt]}: {exc}",
+                          file=sys.stderr)
+                    continue
+                raise
+    mf = MissionFile.from_items(got.get(0, []), flavour=flavour, fence=got.get(1, []),
+                                rally=got.get(2, []))
+    summary = ", ".join(f"{len(v)} {MISSION_TYPE_NAMES[k]} items" for k, v in got.items())
+    if args.out:
+        kind = write_mission_file(args.out, mf)
+        if kind == "waypoints" and (mf.fence or mf.rally):
+            print("blovl: note: a .waypoints file holds the mission only", file=sys.stderr)
+        print(f"downloaded {summary} from {flavour} vehicle {vehicle.system}/"
+              f"{vehicle.component}; wrote {args.out}")
+    else:
+        print(f"downloaded {summary} from {flavour} vehicle {vehicle.system}/"
+              f"{vehicle.component}")
+        for mt, items in got.items():
+            for it in items:
+                print(json.dumps({"type": MISSION_TYPE_NAMES[mt], "seq": it.seq,
+                                  "command": it.command, "frame": it.frame,
+                                  "lat": it.lat_deg, "lon": it.lon_deg, "z": it.z}))
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    kind = format_of(args.to)
+    source = _load_source(args)
+    mf = _build(args, source, _fence(args, source), args.flavour)
+    if kind == "geojson":
+        plan, scenario = mf.notes.get("plan"), mf.notes.get("scenario")
+        if plan is None:
+            raise BridgeInputError(f"{args.source}: GeoJSON export needs a plan or a scenario, "
+                                   "not a mission file")
+        write_geojson(args.to, plan, scenario=scenario)
+        what = f"the path ({len(plan.waypoints)} waypoints)"
+        if scenario is not None:
+            what += f" and {len(scenario.obstacles)} obstacles"
+    else:
+        write_mission_file(args.to, mf)
+        what = f"{len(mf.mission_items())} mission items"
+        if mf.fence and kind != "waypoints":
+            what += f", {len(mf.fence)} fence items"
+        if kind == "waypoints" and (mf.fence or mf.rally):
+            print("blovl: note: a .waypoints file holds the mission only", file=sys.stderr)
+    print(f"wrote {what} to {args.to}")
+    return 0
+
+
+def cmd_clear(args: argparse.Namespace) -> int:
+    mt = {"mission": 0, "fence": 1, "rally": 2, "all": 255}[args.type]
+    link, vehicle, session = _connect(args)
+    with link:
+        session.clear(mission_type=mt)
+    print(f"cleared the {MISSION_TYPE_NAMES[mt]} of vehicle {vehicle.system}/{vehicle.component}")
+    return 0
+
+

@@ -51,6 +51,7 @@ from .protocol import (
     MissionRequestList,
     MissionSetCurrent,
     StatusText,
+    Timesync,
     Unknown,
 )
 
@@ -141,6 +142,8 @@ def from_pymavlink(m: Any) -> Message:
                            command=m.command, confirmation=m.confirmation,
                            params=(m.param1, m.param2, m.param3, m.param4, m.param5, m.param6,
                                    m.param7))
+    if name == "TIMESYNC":
+        return Timesync(tc1=m.tc1, ts1=m.ts1)
     if name == "STATUSTEXT":
         text = m.text.decode("utf-8", "replace") if isinstance(m.text, bytes) else str(m.text)
         return StatusText(severity=m.severity, text=text.rstrip("\x00"))
@@ -186,6 +189,8 @@ def to_pymavlink(msg: Message) -> Any:
     if isinstance(msg, Heartbeat):
         return mavlink2.MAVLink_heartbeat_message(msg.type, msg.autopilot, msg.base_mode,
                                                   msg.custom_mode, msg.system_status, 3)
+    if isinstance(msg, Timesync):
+        return mavlink2.MAVLink_timesync_message(msg.tc1, msg.ts1)
     if isinstance(msg, StatusText):
         return mavlink2.MAVLink_statustext_message(msg.severity, msg.text.encode()[:50])
     raise TypeError(f"cannot send {type(msg).__name__}")

@@ -261,7 +261,7 @@ def fence_items(obstacles: Sequence[Any], origin: Any, *, path_enu: Any = None,
         items.extend(_polygon_items(ring, origin, Cmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION))
         polygons += 1
     if skipped:
-        log.warning("fence: left out obstacles %s: the path passes over or under them, and a "
+        log.info("fence: left out obstacles %s: the path passes over or under them, and a "
                     "fence polygon forbids the whole column", ", ".join(map(str, skipped)))
     if opts.inclusion_margin_m is not None:
         if not all_xy:

@@ -49,6 +49,7 @@ __all__ = [
     "MissionSetCurrent",
     "MissionType",
     "StatusText",
+    "Timesync",
     "Unknown",
     "int_frame",
     "result_name",
@@ -372,6 +373,14 @@ class Heartbeat(Message):
     base_mode: int = 0
     custom_mode: int = 0
     system_status: int = 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Timesync(Message):
+    """TIMESYNC: a request has ``tc1`` 0; the answer echoes ``ts1`` (nanoseconds)."""
+
+    tc1: int
+    ts1: int
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from .errors import TransferCancelled, TransferError, TransferTimeout, UploadError, VerifyMismatch
 from .link import Link, Vehicle
-from .protocol import MavAutopilot, MissionItem, MissionResult, MissionType, StatusText
+from .protocol import MavAutopilot, MissionItem, MissionResult, MissionType, StatusText, Timesync
 from .transfer import MISSION_TYPE_NAMES, MissionTransfer, RttEstimator, TransferConfig
 from .verify import mission_differences
 
@@ -88,6 +88,7 @@ class Session:
         self.on_progress = on_progress
         #: Retransmissions made by all transfers run so far.
         self.retries_total = 0
+        self._probe_rounds = 0
 
     def _kw(self, operation: str, mission_type: int) -> dict:
         cb = None
@@ -107,9 +108,45 @@ class Session:
         return {**self._kw("upload", mission_type),
                 "send_ahead": self.vehicle.autopilot == MavAutopilot.PX4}
 
+    def probe_rtt(self, *, probes: int = 5) -> int:
+        """Measure the round trip with TIMESYNC before the first transfer.
+
+        ArduPilot and PX4 answer a TIMESYNC with ``tc1`` 0 at once, echoing ``ts1``, so each
+        answer times one probe exactly, even when others were lost: the measurement Karn's
+        rule cannot make from transfers on a lossy link. Without one, the first timeouts are
+        ``TransferConfig.timeout_s``. Returns the number of answers (0 if the vehicle does not
+        do TIMESYNC).
+        """
+        link, clock = self.link, self.clock
+        sent: dict[int, float] = {}
+        base_ns = int(clock() * 1e9)
+        for k in range(probes):
+            ts1 = base_ns + k + 1
+            sent[ts1] = clock()
+            link.send(Timesync(tc1=0, ts1=ts1))
+        answers = 0
+        deadline = clock() + self.config.timeout_s
+        while sent and clock() < deadline:
+            for r in link.recv(max(0.0, deadline - clock())):
+                m = r.msg
+                if (r.src_system, r.src_component) != (self.vehicle.system,
+                                                       self.vehicle.component):
+                    continue
+                if isinstance(m, Timesync) and m.tc1 != 0 and m.ts1 in sent:
+                    self.rtt.sample(clock() - sent.pop(m.ts1), clean=True)
+                    answers += 1
+                    # the other answers follow within a few round trips, or are lost
+                    deadline = min(deadline, clock() + 4 * self.rtt.min_s + 0.002)
+        log.debug("TIMESYNC: %d of %d probes answered; shortest round trip %s s", answers,
+                  probes, self.rtt.min_s)
+        return answers
+
     def run(self, transfer: MissionTransfer) -> MissionTransfer:
         """Drive ``transfer`` to its end; raise its error if it failed."""
         link, clock = self.link, self.clock
+        if self.rtt.samples == 0 and self.config.adaptive and self._probe_rounds < 2:
+            self._probe_rounds += 1
+            self.probe_rtt()
         try:
             link.send_all(transfer.start(clock()))
             while not transfer.done:

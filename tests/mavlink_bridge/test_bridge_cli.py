@@ -1,0 +1,252 @@
+"""``blovl upload / download / export / clear`` against ``python -m sitl_mock`` over loopback UDP.
+
+The mock runs as a subprocess sending to a free port; the CLI listens there (``udpin``). What
+ends up on the vehicle is read back independently with MAVSDK.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pymap3d
+import pytest
+from mavsdk import ComponentType, Configuration, Mavsdk
+from mavsdk.plugins.mission_raw import MissionRaw
+
+from mavlink_bridge.cli import main
+from mavlink_bridge.geodesy import deg_to_e7
+from mavlink_bridge.link import Codec
+from mavlink_bridge.protocol import Cmd, Heartbeat, MavAutopilot, MavType
+from planner import Origin, Plan, Scenario, save_plan, save_scenario
+
+pytestmark = pytest.mark.network
+
+ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Mock:
+    def __init__(self, flavour: str, *extra: str) -> None:
+        self.port = free_port()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "sitl_mock", "--link", f"udpout:127.0.0.1:{self.port}",
+             "--flavour", flavour, "--duration", "120", *extra],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        self.url = f"udpin:127.0.0.1:{self.port}"
+
+    def stop(self) -> str:
+        self.proc.terminate()
+        try:
+            _, err = self.proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            _, err = self.proc.communicate()
+        return err
+
+
+@pytest.fixture(params=["ardupilot", "px4"])
+def mock(request):
+    m = Mock(request.param)
+    m.flavour = request.param
+    yield m
+    m.stop()
+
+
+def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def mavsdk_download(url: str) -> list:
+    """The mission as MAVSDK reads it from the vehicle (an independent client)."""
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    with Mavsdk(cfg) as sdk:
+        sdk.add_any_connection(url.replace("udpin:", "udpin://"))
+        system = sdk.first_autopilot(10.0)
+        assert system is not None
+        return MissionRaw(system).download_mission()
+
+
+def scenario_file(tmp_path, *, obstacles=()):
+    s = Scenario(start=[10.0, -20.0, 25.0], target=[640.0, 410.0, 70.0], obstacles=obstacles,
+                 name="cli-test", origin=ORIGIN, min_alt=5.0)
+    path = tmp_path / "scenario.json"
+    save_scenario(s, path)
+    return path
+
+
+def test_upload_puts_every_planned_waypoint_on_the_vehicle_where_pymap3d_puts_it(
+        tmp_path, capsys, mock):
+    import planner
+
+    path = scenario_file(tmp_path)
+    plan = planner.plan(planner.load_scenario(path))
+    rc, out, err = run_cli(capsys, "upload", str(path), "--connect", mock.url)
+    assert rc == 0, err
+    assert out.startswith("uploaded and verified") and mock.flavour in out
+    items = mavsdk_download(mock.url)
+    wps = [i for i in items if i.command == Cmd.NAV_WAYPOINT]
+    if mock.flavour == "ardupilot":
+        wps = wps[1:]  # the home slot
+    assert len(wps) == len(plan.waypoints)
+    for it, (e, n, u) in zip(wps, plan.waypoints):
+        lat, lon, _ = pymap3d.enu2geodetic(e, n, u, ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
+        assert (it.x, it.y) == (deg_to_e7(lat), deg_to_e7(lon))
+        assert it.z == pytest.approx(u, abs=0.01)
+        assert it.frame in (3, 6)
+
+
+def test_upload_plan_with_fence_then_download(tmp_path, capsys, mock):
+    from planner import Obstacle
+
+    obstacles = (Obstacle(id=7, footprint=[[200, 300], [260, 300], [260, 360], [200, 360]],
+                          base=0, top=60),)
+    sc = scenario_file(tmp_path, obstacles=obstacles)
+    plan = Plan(waypoints=[[10, -20, 25], [100, 0, 40], [640, 410, 70]], planner="hand",
+                origin=ORIGIN)
+    plan_path = tmp_path / "plan.json"
+    save_plan(plan, plan_path)
+    rc, out, err = run_cli(capsys, "upload", str(plan_path), "--connect", mock.url, "--fence",
+                           "--obstacles", str(sc), "--inclusion-margin", "30", "--final", "rtl")
+    assert rc == 0, err
+    assert "8 fence items" in out  # the inclusion box and the obstacle, 4 vertices each
+    out_path = tmp_path / "down.json"
+    rc, out, err = run_cli(capsys, "download", "--connect", mock.url, "--out", str(out_path))
+    assert rc == 0, err
+    doc = json.loads(out_path.read_text())
+    assert [i["command"] for i in doc["fence"]] == [5001] * 4 + [5002] * 4
+    assert doc["mission"][-1]["command"] == Cmd.NAV_RETURN_TO_LAUNCH
+    assert len(doc["waypoints_wgs84"]) == 3
+    plan_out = tmp_path / "down.plan"
+    rc, _, err = run_cli(capsys, "download", "--connect", mock.url, "--out", str(plan_out))
+    assert rc == 0, err
+    assert len(json.loads(plan_out.read_text())["geoFence"]["polygons"]) == 2
+    rc, out, _ = run_cli(capsys, "clear", "--connect", mock.url, "--type", "fence")
+    assert rc == 0 and "cleared the fence" in out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_upload_under_30_percent_loss_succeeds_within_its_retries(tmp_path, capsys, flavour):
+    m = Mock(flavour, "--loss", "0.3", "--seed", "7")
+    try:
+        rc, out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect",
+                               m.url, "--wait", "20")
+    finally:
+        log = m.stop()
+    assert rc == 0, err
+    assert "retries" in out
+    assert "dropped" in log  # the mock did lose messages
+
+
+def test_a_vehicle_that_never_answers_times_out_in_bounded_time(tmp_path, capsys):
+    port = free_port()
+    t0 = time.monotonic()
+    rc, _out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect",
+                           f"udpin:127.0.0.1:{port}", "--wait", "1")
+    assert rc == 1 and time.monotonic() - t0 < 5
+    assert "no autopilot heartbeat" in err and "nothing was sent" in err
+    assert err.count("\n") == 1  # one line
+
+
+def test_a_vehicle_that_only_sends_heartbeats_gives_a_timeout_error(tmp_path, capsys):
+    port = free_port()
+    stop = threading.Event()
+
+    def heartbeats():
+        codec = Codec(1, 1)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            while not stop.wait(0.2):
+                s.sendto(codec.encode(Heartbeat(type=MavType.QUADROTOR,
+                                                autopilot=MavAutopilot.ARDUPILOTMEGA)),
+                         ("127.0.0.1", port))
+
+    th = threading.Thread(target=heartbeats, daemon=True)
+    th.start()
+    try:
+        t0 = time.monotonic()
+        rc, _out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect",
+                               f"udpin:127.0.0.1:{port}", "--timeout", "0.2", "--retries", "2",
+                               "--attempts", "2")
+        elapsed = time.monotonic() - t0
+    finally:
+        stop.set()
+        th.join(2)
+    assert rc == 1 and elapsed < 10
+    assert "failed at count" in err and "may be damaged" in err
+    assert err.count("\n") == 1
+
+
+def test_export_writes_every_format(tmp_path, capsys):
+    path = scenario_file(tmp_path)
+    for name in ("m.plan", "m.waypoints", "m.geojson", "m.json"):
+        rc, out, err = run_cli(capsys, "export", str(path), "--to", str(tmp_path / name),
+                               "--flavour", "px4")
+        assert rc == 0, err
+        assert (tmp_path / name).exists() and out.startswith("wrote")
+
+
+@pytest.mark.parametrize("argv, code, match", [
+    (["upload", "nope.json", "--connect", "udpin:127.0.0.1:1"], 2, "no such file"),
+    (["upload", "{scenario}", "--connect", "bogus:1"], 2, "unknown kind 'bogus'"),
+    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1"], 2, "no geographic origin"),
+    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1", "--fence"], 2, "needs the obstacles"),
+    (["export", "{scenario}", "--to", "x.kml"], 2, "'.kml'"),
+    (["download", "--connect", "udpin:127.0.0.1:1", "--types", "waypoints"], 2, "'waypoints'"),
+])
+def test_bad_input_exits_2_before_sending(tmp_path, capsys, argv, code, match):
+    sc = scenario_file(tmp_path)
+    plan = tmp_path / "noorigin.json"
+    save_plan(Plan(waypoints=[[0, 0, 10], [10, 0, 10]], planner="hand"), plan)
+    argv = [a.format(scenario=sc, plan=plan) for a in argv]
+    rc, _out, err = run_cli(capsys, *argv)
+    assert rc == code and match in err and err.count("\n") == 1
+
+
+def test_the_installed_entry_point(tmp_path):
+    """``blovl`` as users run it: a subprocess, its exit code and its one line."""
+    m = Mock("ardupilot")
+    try:
+        proc = subprocess.run([sys.executable, "-m", "mavlink_bridge", "upload",
+                               str(scenario_file(tmp_path)), "--connect", m.url],
+                              check=False, capture_output=True, text=True, timeout=60)
+    finally:
+        m.stop()
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count("\n") == 1 and "verified" in proc.stdout
+
+
+def test_upload_of_a_downloaded_plan_file_round_trips(tmp_path, capsys):
+    m = Mock("ardupilot")
+    try:
+        rc, _, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect", m.url,
+                             "--speed", "6")
+        assert rc == 0, err
+        first = tmp_path / "first.plan"
+        assert run_cli(capsys, "download", "--connect", m.url, "--out", str(first))[0] == 0
+        rc, _, err = run_cli(capsys, "upload", str(first), "--connect", m.url)
+        assert rc == 0, err
+        second = tmp_path / "second.waypoints"
+        assert run_cli(capsys, "download", "--connect", m.url, "--out", str(second))[0] == 0
+    finally:
+        m.stop()
+    a = json.loads(first.read_text())["mission"]["items"]
+    lines = second.read_text().splitlines()[2:]  # header, home
+    assert len(lines) == len(a)
+    for item, line in zip(a, lines):
+        f = line.split("\t")
+        assert int(f[3]) == item["command"]
+        assert np.isclose(float(f[8]), item["params"][4]) and np.isclose(float(f[9]),
+                                                                          item["params"][5])
