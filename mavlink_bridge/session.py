@@ -181,14 +181,20 @@ class Session:
 
     def download(self, *, mission_type: int = MissionType.MISSION,
                  attempts: int = 1) -> list[MissionItem]:
+        """Download a mission type; a download that timed out starts again, up to
+        ``attempts`` times (on ArduPilot, which answers any request at any time, from the
+        item where it stopped)."""
+        resume = None
         for attempt in range(1, attempts + 1):
-            t = MissionTransfer.download(mission_type=mission_type,
+            t = MissionTransfer.download(mission_type=mission_type, resume=resume,
                                          **self._kw("download", mission_type))
             try:
                 return self.run(t).items
             except TransferError as exc:
                 if attempt < attempts and _retriable(exc):
                     log.warning("%s; trying again (%d of %d)", exc, attempt + 1, attempts)
+                    if self.vehicle.autopilot == MavAutopilot.ARDUPILOTMEGA:
+                        resume = t.partial or resume
                     continue
                 raise
         raise AssertionError("unreachable")

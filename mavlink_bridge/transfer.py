@@ -292,6 +292,7 @@ class MissionTransfer:
         self._count: int | None = None
         self._received: list[MissionItem] = []
         self._expect_seq: int | None = None
+        self._resume: tuple[int, list[MissionItem]] | None = None
 
     # -- construction ---------------------------------------------------------------------
 
@@ -321,11 +322,22 @@ class MissionTransfer:
 
     @classmethod
     def download(cls, *, target_system: int, target_component: int,
-                 mission_type: int = MissionType.MISSION, **kw) -> MissionTransfer:
+                 mission_type: int = MissionType.MISSION,
+                 resume: tuple[int, Sequence[MissionItem]] | None = None,
+                 **kw) -> MissionTransfer:
+        """Download a mission type.
+
+        ``resume=(count, items)``: the first items of a download that failed; if the vehicle
+        announces the same count, ask from ``len(items)`` on. Only for vehicles that answer
+        any request by seq at any time (ArduPilot does; PX4 wants seq 0 first).
+        """
         if int(mission_type) == MissionType.ALL:
             raise BridgeInputError("download: mission_type 255 (all) is only for clear")
-        return cls("download", target_system=target_system, target_component=target_component,
-                   mission_type=mission_type, **kw)
+        t = cls("download", target_system=target_system, target_component=target_component,
+                mission_type=mission_type, **kw)
+        if resume is not None:
+            t._resume = (int(resume[0]), list(resume[1]))
+        return t
 
     @classmethod
     def clear(cls, *, target_system: int, target_component: int,
@@ -362,6 +374,13 @@ class MissionTransfer:
     @property
     def ok(self) -> bool:
         return self.state is State.DONE
+
+    @property
+    def partial(self) -> tuple[int, list[MissionItem]] | None:
+        """(count, the items received so far) of a download, once the count is known."""
+        if self.operation != "download" or self._count is None:
+            return None
+        return self._count, list(self._received)
 
     @property
     def items(self) -> list[MissionItem]:
@@ -634,12 +653,15 @@ class MissionTransfer:
     def _download_count(self, msg: MissionCount, now_s: float) -> list[Message]:
         self._measured(now_s)
         self._count = int(msg.count)
-        self._progress(0, self._count)
-        if self._count == 0:
+        if self._resume is not None and self._resume[0] == self._count:
+            self._received = [it for k, it in enumerate(self._resume[1]) if it.seq == k]
+        self._progress(len(self._received), self._count)
+        if len(self._received) >= self._count:
+            self._received = self._received[:self._count]
             self._finish()
             return [self._ack(MissionResult.ACCEPTED)]
         self.state = State.DOWNLOAD_ITEMS
-        return self._send_first(now_s, self._request_msg(0))
+        return self._send_first(now_s, self._request_msg(len(self._received)))
 
     def _download_count_again(self, msg: MissionCount, now_s: float) -> list[Message]:
         if msg.count != self._count:

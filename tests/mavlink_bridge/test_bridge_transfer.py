@@ -498,3 +498,16 @@ def test_upload_measures_the_link():
     t, _ = up(3, config=cfg)
     t.receive(req(0), now_s=0.02)
     assert t.deadline_s == pytest.approx(0.02 + 0.06)
+
+
+def test_download_resumes_where_a_failed_one_stopped_if_the_count_is_the_same():
+    t, _ = down(resume=(3, items(2)))
+    assert t.receive(count(3), now_s=0.1) == [MissionRequest(**VEHICLE, seq=2)]
+    t.receive(item_msg(2), now_s=0.2)
+    assert t.ok and t.items == items(3)
+    t, _ = down(resume=(4, items(2)))  # the vehicle's mission changed: start from 0
+    assert t.receive(count(3), now_s=0.1) == [MissionRequest(**VEHICLE, seq=0)]
+    t, _ = down()
+    t.receive(count(3), now_s=0.0)
+    t.receive(item_msg(0), now_s=0.1)
+    assert t.partial == (3, items(1))
