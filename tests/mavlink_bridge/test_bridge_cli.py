@@ -250,3 +250,42 @@ def test_upload_of_a_downloaded_plan_file_round_trips(tmp_path, capsys):
         assert int(f[3]) == item["command"]
         assert np.isclose(float(f[8]), item["params"][4]) and np.isclose(float(f[9]),
                                                                           item["params"][5])
+
+
+def test_upload_of_a_scenario_with_obstacles_uses_the_planner(tmp_path, capsys):
+    import planner
+    from planner import Obstacle
+
+    walls = (Obstacle(id=1, footprint=[[200, -100], [240, -100], [240, 300], [200, 300]],
+                      base=0, top=120),
+             Obstacle(id=2, footprint=[[400, 100], [440, 100], [440, 500], [400, 500]],
+                      base=0, top=120))
+    path = scenario_file(tmp_path, obstacles=walls)
+    plan = planner.plan(planner.load_scenario(path))
+    assert len(plan.waypoints) > 2  # it had to go around
+    m = Mock("ardupilot")
+    try:
+        rc, _out, err = run_cli(capsys, "upload", str(path), "--connect", m.url, "--fence")
+        assert rc == 0, err
+        items = mavsdk_download(m.url)
+    finally:
+        m.stop()
+    wps = [i for i in items if i.command == Cmd.NAV_WAYPOINT][1:]
+    expected = plan.waypoints_wgs84()
+    assert [(i.x, i.y) for i in wps] == [(deg_to_e7(a), deg_to_e7(b)) for a, b, _ in expected]
+
+
+def test_signed_link(tmp_path, capsys):
+    key = "a1" * 32
+    m = Mock("px4", "--signing-key", key)
+    try:
+        rc, out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect", m.url,
+                               "--signing-key", key)
+        assert rc == 0 and "verified" in out, err
+        # Unsigned, the vehicle ignores us: the upload times out and says so.
+        rc, _out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect", m.url,
+                               "--timeout", "0.2", "--retries", "1", "--attempts", "1")
+        assert rc == 1 and "failed at count" in err
+        assert "keeps its previous mission" in err
+    finally:
+        m.stop()
