@@ -295,3 +295,18 @@ def test_blovl_sim_runs_the_same_mock(gcs):
                       "--duration", "1.5", module="mavlink_bridge") as mock:
         assert gcs.expect("HEARTBEAT").autopilot == 12
         assert mock.wait(10.0) == 0
+
+
+def test_delay_flag_delays_both_ways(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--delay-ms", "200"):
+        gcs.expect("HEARTBEAT")
+        start = time.monotonic()
+        assert gcs.command(512, 242).result == 0
+        assert time.monotonic() - start >= 0.39  # 200 ms in, 200 ms out
+
+
+def test_duplicate_flag_delivers_everything_twice(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--duplicate", "1"):
+        first = gcs.expect("HEARTBEAT")
+        again = gcs.expect("HEARTBEAT")
+        assert again.get_seq() == first.get_seq()  # the same datagram, not the next beat
