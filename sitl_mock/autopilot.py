@@ -222,6 +222,9 @@ class Autopilot:
         out: list[Message] = []
         if kind in _MISSION_MESSAGES:
             out = self.server.receive(msg, src=src, now_s=now_s)
+            if kind == "MISSION_SET_CURRENT" and any(
+                    m.get_type() == "MISSION_CURRENT" for m in out):
+                self.navigator.complete = False  # a finished mission goes on from there
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             if self._for_me(msg):
                 out = self._command(self._normalise(msg, src))
@@ -685,6 +688,9 @@ class Autopilot:
     def _drain(self, out: list[Message]) -> list[Message]:
         msgs = self._outbox + out
         self._outbox = []
+        for msg in msgs:
+            if msg.get_type() == "MISSION_CURRENT":  # already said: do not say it twice
+                self._last_mission_current = (msg.seq, msg.total, msg.mission_state)
         current = self._mission_current(force=False)
         if current is not None:
             msgs.append(current)

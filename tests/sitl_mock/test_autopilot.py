@@ -551,3 +551,14 @@ def test_home_moves_to_where_the_vehicle_is_armed():
     assert FRAME.to_local(lat, lon)[1] == pytest.approx(50.0, abs=2.0)
     ack, extra = p.command(mav.MAV_CMD_REQUEST_MESSAGE, 242)
     assert ack.result == ACCEPTED and extra[0].latitude == round(lat * 1e7)
+
+
+def test_mission_set_current_message_after_the_end_flies_again(flavour):
+    p = vehicle(flavour, speedup=20.0)
+    last = fly(p, flavour, [(0.0, 40.0, 10.0), (40.0, 40.0, 10.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
+    out = p.send(mav.MAVLink_mission_set_current_message(1, 1, last - 1))
+    assert [m.seq for m in out if m.get_type() == "MISSION_CURRENT"] == [last - 1]
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last - 1, 20.0)
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
+    assert reached(p)[-2:] == [last - 1, last]
