@@ -59,7 +59,7 @@ class Link:
 
 def upload(link: Link, items: list, mission_type: int, deadline_s: float) -> bool:
     link.send(count(len(items), mission_type))
-    requested, last_progress = False, link.now
+    requested, last_progress, last_restart = False, link.now, link.now
     while link.now < deadline_s:
         for msg in link.tick():
             kind = msg.get_type()
@@ -69,10 +69,13 @@ def upload(link: Link, items: list, mission_type: int, deadline_s: float) -> boo
             elif kind == "MISSION_ACK" and msg.mission_type == mission_type:
                 if msg.type == mav.MAV_MISSION_ACCEPTED:
                     return True
-                if msg.type != mav.MAV_MISSION_INVALID_SEQUENCE:
-                    # A real failure (e.g. a cancel after a long silence): start again.
+                if (msg.type != mav.MAV_MISSION_INVALID_SEQUENCE
+                        and link.now - last_restart > CLIENT_TIMEOUT_S):
+                    # A real failure (e.g. a cancel after a long silence): start again, but
+                    # not once per duplicate of that answer.
                     link.send(count(len(items), mission_type))
                     requested, last_progress = False, link.now
+                    last_restart = link.now
         silent = link.now - last_progress
         if (not requested and silent > CLIENT_TIMEOUT_S) or silent > 3 * CLIENT_TIMEOUT_S:
             # COUNT lost, or the final ACK lost (the vehicle asks for nothing more): again.
@@ -93,7 +96,8 @@ def download(link: Link, mission_type: int, deadline_s: float) -> list | None:
                     return []
                 link.send(request_int(0, mission_type))
                 asked_at = link.now
-            elif kind == "MISSION_ACK" and msg.type != mav.MAV_MISSION_ACCEPTED:
+            elif (kind == "MISSION_ACK" and msg.type != mav.MAV_MISSION_ACCEPTED
+                  and link.now - asked_at > CLIENT_TIMEOUT_S / 5):
                 # PX4 ends a download on a request it did not expect (an old duplicate).
                 expected, got = None, []
                 link.send(request_list(mission_type))
@@ -117,7 +121,7 @@ def download(link: Link, mission_type: int, deadline_s: float) -> list | None:
     return None
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(flavour=st.sampled_from(["ardupilot", "px4"]), mission_type=st.sampled_from([0, 1, 2]),
        n=st.integers(1, 12), seed=st.integers(0, 10_000),
        loss=st.sampled_from([0.0, 0.1, 0.25]), duplicate=st.sampled_from([0.0, 0.1]),
