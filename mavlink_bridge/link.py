@@ -392,7 +392,14 @@ class Link:
             elif endpoint.kind == "tcp":
                 self._port = mavutil.mavtcp(f"{endpoint.host}:{endpoint.port}", retries=1)
             else:
+                try:
+                    import serial  # noqa: F401  (pymavlink's serial transport needs it)
+                except ImportError:
+                    raise LinkError(f"cannot open {endpoint}: serial links need pyserial "
+                                    "(pip install pyserial)") from None
                 self._port = mavutil.mavserial(endpoint.device, baud=endpoint.baud)
+        except LinkError:
+            raise
         except (OSError, ValueError) as exc:
             raise LinkError(f"cannot open {endpoint}: {exc}") from exc
         except Exception as exc:  # pymavlink raises bare Exceptions for serial ports
