@@ -353,7 +353,8 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
     Polygon and MultiPolygon features are obstacles, with ``height``/``min_height`` or
     ``top``/``base`` properties in metres (holes are ignored: a courtyard is not flyable).
     Point features with property ``role`` = ``"start"`` or ``"target"`` give those points as
-    [lon, lat, alt above the origin]. Scenario fields (``name``, ``clearance``, ``min_alt``,
+    [lon, lat, alt above the origin]. LineStrings (a path, as in an exported plan) are skipped.
+    Scenario fields (``name``, ``clearance``, ``min_alt``,
     ``max_alt``, ``origin``) may be given in the collection's top-level ``properties`` member and
     are overridden by keyword arguments. Positions are converted to ENU around ``origin``; without
     one, around the mean of the obstacle vertices at altitude 0.
@@ -387,6 +388,8 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
                     raise ScenarioError(f"geojson: {role} point needs [lon, lat, alt], got {coords!r}")
                 points[role] = coords
             continue
+        if gtype in ("LineString", "MultiLineString"):
+            continue  # a path, e.g. of an exported plan: not an obstacle
         if gtype == "Polygon":
             parts = [coords]
         elif gtype == "MultiPolygon":

@@ -182,6 +182,15 @@ def test_geojson_to_scenario_to_json_round_trip(tmp_path):
     assert load_scenario(out) == s
 
 
+def test_geojson_path_lines_are_skipped():
+    gj = _geojson()
+    gj["features"].append({"type": "Feature", "properties": {"name": "path"},
+                           "geometry": {"type": "LineString",
+                                        "coordinates": [gj["features"][2]["geometry"]["coordinates"],
+                                                        gj["features"][3]["geometry"]["coordinates"]]}})
+    assert [o.id for o in scenario_from_geojson(gj).obstacles] == [1, "ell"]
+
+
 def test_geojson_without_origin_uses_the_vertex_mean():
     gj = _geojson()
     del gj["properties"]["origin"]
@@ -194,8 +203,8 @@ def test_geojson_without_origin_uses_the_vertex_mean():
 @pytest.mark.parametrize("mutate, words", [
     (lambda g: g["features"][0]["properties"].pop("height"), ["obstacle 1", "height"]),
     (lambda g: g["features"].pop(2), ["missing start"]),
-    (lambda g: g["features"][0]["geometry"].update(type="LineString"),
-     ["obstacle 1", "LineString"]),
+    (lambda g: g["features"][0]["geometry"].update(type="GeometryCollection"),
+     ["obstacle 1", "GeometryCollection"]),
     (lambda g: g.update(type="Feature"), ["FeatureCollection"]),
 ])
 def test_bad_geojson(mutate, words):
