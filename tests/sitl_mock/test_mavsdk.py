@@ -103,6 +103,18 @@ def wait_event(subscribe, done, timeout_s: float, what: str):
     return seen
 
 
+def poll_until(get, done, timeout_s: float, what: str):
+    """Ask ``get()`` every 50 ms until ``done(value)``; the value."""
+    end = time.monotonic() + timeout_s
+    tick = threading.Event()
+    while time.monotonic() < end:
+        value = get()
+        if done(value):
+            return value
+        tick.wait(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
 def arm_when_ready(action: Action, timeout_s: float = 15.0) -> list:
     """Arm, asking again after each refusal; the refusals."""
     refusals = []
@@ -154,7 +166,10 @@ def test_mavsdk_position_telemetry(flavour):
         pos = seen[-1]
         assert (pos.latitude_deg, pos.longitude_deg) == pytest.approx(HOME[:2], abs=1e-7)
         assert pos.absolute_altitude_m == pytest.approx(488.0, abs=0.01)
-        assert telemetry.home().latitude_deg == pytest.approx(HOME[0], abs=1e-7)
+        # MAVSDK asks for HOME_POSITION once it has AUTOPILOT_VERSION; poll for its answer.
+        home = poll_until(telemetry.home, lambda h: not math.isnan(h.latitude_deg), 10.0,
+                          "the home position")
+        assert (home.latitude_deg, home.longitude_deg) == pytest.approx(HOME[:2], abs=1e-7)
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
