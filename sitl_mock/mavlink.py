@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import logging
 import time
-from typing import Any
 
 from pymavlink.dialects.v20 import common as dialect
 
@@ -121,7 +120,3 @@ class Codec:
             good.append(msg)
         return good
 
-
-def fields(msg: Message) -> dict[str, Any]:
-    """The message's fields as a dict (no ``mavpackettype``)."""
-    return {name: getattr(msg, name) for name in msg.get_fieldnames()}
