@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from planner.io import write_bytes_atomic
+from planner.errors import ScenarioError
+from planner.io import read_json, write_bytes_atomic
 
 from .errors import BridgeInputError, MissionFileError
 from .geodesy import deg_to_e7, enu_to_wgs84
@@ -369,18 +370,10 @@ def read_plan(path: str | os.PathLike, *, flavour: str | None = None) -> Mission
 
 
 def _load_json(path: str | os.PathLike) -> Any:
-    p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MissionFileError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MissionFileError(f"{p}: cannot read ({exc})") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MissionFileError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno} column "
-                               f"{exc.colno})") from None
+        return read_json(path)
+    except ScenarioError as exc:  # the planner's reader names the file and the fault
+        raise MissionFileError(str(exc)) from None
 
 
 # -- QGC WPL 110 .waypoints -------------------------------------------------------------------
