@@ -147,8 +147,7 @@ class Obstacle:
             raise ScenarioError(f"{name}: footprint is not a simple polygon ({reason})")
         if poly.area <= 0.0:
             raise ScenarioError(f"{name}: footprint has zero area")
-        poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else \
-            shapely.geometry.polygon.orient(poly, 1.0)
+        poly = counter_clockwise(poly)
         fp = np.asarray(poly.exterior.coords, dtype=float)[:-1]
         fp.setflags(write=False)
         object.__setattr__(self, "footprint", fp)
@@ -178,6 +177,13 @@ class Obstacle:
                 and bool(np.all(self.footprint == other.footprint)))
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def counter_clockwise(poly: Polygon) -> Polygon:
+    """The polygon with its exterior counter-clockwise (shapely < 2.1 lacks orient_polygons)."""
+    if hasattr(shapely, "orient_polygons"):
+        return shapely.orient_polygons(poly)
+    return shapely.geometry.polygon.orient(poly, 1.0)
 
 
 def point_prism_distance(points: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:

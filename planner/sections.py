@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 
 from .frames import PlaneFrame
-from .scenario import Obstacle
+from .scenario import Obstacle, counter_clockwise
 from .visibility import RingSet, ring_areas
 
 __all__ = ["Prisms", "Sections", "cross_sections", "inflate"]
@@ -91,8 +91,7 @@ def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
         if d > 0.0:
             grown = o.polygon.buffer(d, join_style="mitre", mitre_limit=2.0)
             ext = shapely.Polygon(grown.exterior)
-            ext = shapely.orient_polygons(ext) if hasattr(shapely, "orient_polygons") else \
-                shapely.geometry.polygon.orient(ext, 1.0)
+            ext = counter_clockwise(ext)
             ring = np.asarray(ext.exterior.coords, dtype=float)[:-1]
         else:
             ring = np.asarray(o.footprint, dtype=float)

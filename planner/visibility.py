@@ -41,12 +41,6 @@ TOL_SIN = 1e-10
 _DENSE_LIMIT = 400_000
 
 
-def _orient(polys: np.ndarray) -> np.ndarray:
-    if hasattr(shapely, "orient_polygons"):
-        return shapely.orient_polygons(polys)
-    return np.array([shapely.geometry.polygon.orient(p, 1.0) for p in polys], dtype=object)
-
-
 def _ring_bounds(ring_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """First and one-past-last vertex of each run of equal ring numbers."""
     n = len(ring_idx)
