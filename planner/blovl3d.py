@@ -41,7 +41,18 @@ def _linear_altitude(path2: np.ndarray, z0: float, z1: float) -> np.ndarray:
 
 
 def _walls_world(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> PlaneWorld:
+    """Every obstacle that reaches the altitudes the path flies through is a wall.
+
+    The 2D path's altitude changes linearly from the start's to the target's, so an obstacle
+    wholly below the lower of the two or wholly above the higher can never be hit: it is left out.
+    """
     start, target = scenario.start[:2], scenario.target[:2]
+    z_lo = min(float(scenario.start[2]), float(scenario.target[2]))
+    z_hi = max(float(scenario.start[2]), float(scenario.target[2]))
+    keep = np.nonzero((prisms.top > z_lo) & (prisms.base < z_hi))[0]
+    if len(keep) < len(prisms):
+        prisms = Prisms.from_rings([prisms.ids[i] for i in keep], [prisms.rings[i] for i in keep],
+                                   prisms.base[keep], prisms.top[keep])
     if len(prisms):
         pts = shapely.points(np.stack([start, target]))
         for label, p in (("start", pts[0]), ("target", pts[1])):

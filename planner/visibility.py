@@ -41,6 +41,11 @@ TOL_SIN = 1e-10
 _DENSE_LIMIT = 400_000
 
 
+def _pt(p: np.ndarray) -> str:
+    """A point for a message: (12.35, -4.00)."""
+    return "(" + ", ".join(f"{float(c):.2f}" for c in p) + ")"
+
+
 def _ring_bounds(ring_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """First and one-past-last vertex of each run of equal ring numbers."""
     n = len(ring_idx)
@@ -500,7 +505,7 @@ def shortest_path(polygons: Sequence, s: np.ndarray, t: np.ndarray) -> np.ndarra
     t = np.asarray(t, dtype=float)
     p = _graph_path(g, s, t)
     if p is None:
-        raise NoPathError(f"no path from {tuple(np.round(s, 3))} to {tuple(np.round(t, 3))} "
+        raise NoPathError(f"no path from {_pt(s)} to {_pt(t)} "
                           f"among {rs.n_rings} obstacles: the target is enclosed or the "
                           f"start is boxed in")
     return p
@@ -694,8 +699,8 @@ class PlaneWorld:
         g = self._graph(hit)
         p = _graph_path(g, s, t)
         if p is None:
-            raise NoPathError(f"Core: no path from {tuple(np.round(s, 2))} to "
-                              f"{tuple(np.round(t, 2))} around the {len(hit)} obstacle group(s) "
+            raise NoPathError(f"Core: no path from {_pt(s)} to "
+                              f"{_pt(t)} around the {len(hit)} obstacle group(s) "
                               f"on the base line (target enclosed or start boxed in)")
         self._core_cache[key] = p
         return p
@@ -733,10 +738,10 @@ class PlaneWorld:
                     break
                 u_target = u[1]
             else:
-                raise NoPathError(f"BLOVL: Core recursion from {tuple(np.round(wj, 2))} did not "
+                raise NoPathError(f"BLOVL: Core recursion from {_pt(wj)} did not "
                                   f"settle after {max_core_calls} calls")
             if np.any(np.all(np.abs(np.array(w) - u_target) <= 1e-9, axis=1)):
-                raise NoPathError(f"BLOVL: revisits waypoint {tuple(np.round(u_target, 2))}; "
+                raise NoPathError(f"BLOVL: revisits waypoint {_pt(u_target)}; "
                                   f"it loops instead of reaching the target")
             flown += float(np.hypot(*(u_target - wj)))
             w.append(np.asarray(u_target, dtype=float))

@@ -153,14 +153,27 @@ def test_enclosed_target_raises_no_path_with_a_reason():
         assert "enclosed" in str(err.value) or "no plane" in str(err.value), name
 
 
-def test_start_over_a_low_building_is_refused_by_the_2d_planner_only():
+def test_start_over_a_building_is_refused_by_the_2d_planner_only():
     o = Obstacle(id="shed", footprint=[[-10, -10], [10, -10], [10, 10], [-10, 10]], base=0,
-                 top=8)
-    s = Scenario(start=[0, 0, 20], target=[100, 0, 20], obstacles=(o,), clearance=2.0,
+                 top=30)
+    s = Scenario(start=[0, 0, 40], target=[100, 0, 20], obstacles=(o,), clearance=2.0,
                  min_alt=5, max_alt=200)
     with pytest.raises(NoPathError, match="lies over obstacle shed"):
         plan(s, PlannerConfig(planner="blovl2d"))
     check_plan(s, plan(s, PlannerConfig(planner="blovl3d")))
+
+
+def test_the_2d_planner_ignores_obstacles_below_its_altitudes():
+    low = Obstacle(id="low", footprint=[[-10, -10], [10, -10], [10, 10], [-10, 10]], base=0,
+                   top=15)
+    wall = Obstacle(id="wall", footprint=[[45, -20], [55, -20], [55, 20], [45, 20]], base=0,
+                    top=100)
+    s = Scenario(start=[0, 0, 20], target=[100, 0, 40], obstacles=(low, wall), clearance=2.0,
+                 min_alt=5, max_alt=200)
+    for name in ("blovl2d", "vg2d"):
+        p = plan(s, PlannerConfig(planner=name))
+        check_plan(s, p)
+        assert len(p.waypoints) == 4, name  # round the wall; the low shed is flown over
 
 
 def test_extension_rule_is_switchable():
