@@ -203,7 +203,7 @@ def test_mavsdk_upload_gets_through_20_percent_loss(flavour):
 
     The mock re-requests what is lost, so MAVSDK's items get through; but MAVSDK cannot
     recover from a lost final MISSION_ACK (it never re-sends the last item; its own lossy
-    test spares the ACK: "FIXME: we rely on ack"), nor, against ArduPilot's 1 s re-requests,
+    test never drops the ACK), nor, against ArduPilot's 1 s re-requests,
     from an item lost twice (it gives up after 5 half-second timeouts, counting its own).
     So a failed attempt is followed by another, as a ground station user or a companion
     would, and the test asks for success within a few attempts, with the download verifying.
