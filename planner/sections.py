@@ -56,24 +56,32 @@ class Prisms:
     @classmethod
     def from_rings(cls, ids: Sequence, rings: Sequence[np.ndarray], base: Sequence[float],
                    top: Sequence[float]) -> Prisms:
+        """Prisms from counter-clockwise, unclosed footprint rings (all arrays built at once)."""
         rings = tuple(np.ascontiguousarray(r, dtype=float) for r in rings)
         counts = np.array([len(r) for r in rings], dtype=np.int64)
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        verts = np.concatenate(rings) if rings else np.zeros((0, 2))
-        polys = np.array([shapely.Polygon(r) for r in rings], dtype=object)
-        convex = np.array([_is_convex(r) for r in rings], dtype=bool)
-        bounds = shapely.bounds(polys) if len(polys) else np.zeros((0, 4))
+        if not rings:
+            z = np.zeros(0)
+            return cls(ids=(), rings=(), polygons=np.zeros(0, dtype=object), base=z, top=z,
+                       convex=np.zeros(0, dtype=bool), verts=np.zeros((0, 2)), offsets=offsets,
+                       bounds=np.zeros((0, 4)))
+        verts = np.concatenate(rings)
+        owner = np.repeat(np.arange(len(rings)), counts)
+        polys = shapely.polygons(shapely.linearrings(verts, indices=owner))
+        # convex where every turn is to the left (within rounding)
+        idx = np.arange(len(verts))
+        start = offsets[:-1][owner]
+        nxt = start + (idx - start + 1) % counts[owner]
+        nn = start + (idx - start + 2) % counts[owner]
+        e1 = verts[nxt] - verts
+        e2 = verts[nn] - verts[nxt]
+        turn = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        scale = 1e-12 * (1.0 + np.abs(verts).max() ** 2)
+        convex = np.bincount(owner, weights=(turn < -scale).astype(float),
+                             minlength=len(rings)) == 0
         return cls(ids=tuple(ids), rings=rings, polygons=polys,
                    base=np.asarray(base, dtype=float), top=np.asarray(top, dtype=float),
-                   convex=convex, verts=verts, offsets=offsets, bounds=bounds)
-
-
-def _is_convex(ring: np.ndarray) -> bool:
-    nxt = np.roll(ring, -1, axis=0)
-    nn = np.roll(ring, -2, axis=0)
-    cr = (nxt[:, 0] - ring[:, 0]) * (nn[:, 1] - nxt[:, 1]) - \
-        (nxt[:, 1] - ring[:, 1]) * (nn[:, 0] - nxt[:, 0])
-    return bool(np.all(cr >= -1e-12 * (1.0 + np.abs(ring).max() ** 2)))
+                   convex=convex, verts=verts, offsets=offsets, bounds=shapely.bounds(polys))
 
 
 def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
@@ -86,16 +94,14 @@ def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
     Holes the offset may close off (a narrow courtyard) are filled: they cannot be flown into.
     """
     d = float(distance)
-    rings = []
-    for o in obstacles:
-        if d > 0.0:
-            grown = o.polygon.buffer(d, join_style="mitre", mitre_limit=2.0)
-            ext = shapely.Polygon(grown.exterior)
-            ext = counter_clockwise(ext)
-            ring = np.asarray(ext.exterior.coords, dtype=float)[:-1]
-        else:
-            ring = np.asarray(o.footprint, dtype=float)
-        rings.append(ring)
+    if d > 0.0 and obstacles:
+        grown = shapely.buffer(np.array([o.polygon for o in obstacles], dtype=object), d,
+                               join_style="mitre", mitre_limit=2.0)
+        filled = shapely.polygons(shapely.get_exterior_ring(grown))
+        rings = [np.asarray(counter_clockwise(g).exterior.coords, dtype=float)[:-1]
+                 for g in filled]
+    else:
+        rings = [np.asarray(o.footprint, dtype=float) for o in obstacles]
     return Prisms.from_rings([o.id for o in obstacles], rings,
                              [o.base - d for o in obstacles], [o.top + d for o in obstacles])
 
