@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -19,31 +18,11 @@ import pytest
 import planner
 from planner.scenario import point_prism_distance
 from sitl_mock.track import read_track
-from tests.sitl_mock.procs import MAVLINK_SILENCE_S, free_udp_port, running_mock
+from tests.sitl_mock.procs import Gcs, free_udp_port, running_mock
 
 pytestmark = pytest.mark.network
 
 MISSION = Path(__file__).resolve().parents[2] / "missions" / "zurich-paper-75-origin.json"
-
-
-class Gcs:
-    def __init__(self, mavutil) -> None:
-        self.conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=245,
-                                               source_component=190, dialect="common")
-        self.port = self.conn.port.getsockname()[1]
-
-    def expect(self, kind, timeout_s=MAVLINK_SILENCE_S, where=lambda m: True):
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            msg = self.conn.recv_match(type=kind, blocking=True, timeout=0.2)
-            if msg is not None and where(msg):
-                return msg
-        raise AssertionError(f"no {kind} within {timeout_s} s")
-
-    def command(self, command: int, *params: float):
-        p = list(params) + [0.0] * (7 - len(params))
-        self.conn.mav.command_long_send(1, 1, command, 0, *p)
-        return self.expect("COMMAND_ACK", 5.0, lambda m: m.command == command)
 
 
 @pytest.fixture
@@ -53,7 +32,7 @@ def gcs(monkeypatch):
 
     g = Gcs(mavutil)
     yield g
-    g.conn.close()
+    g.close()
 
 
 def test_planned_mission_is_uploaded_verified_and_flown_clear_of_the_obstacles(gcs, tmp_path):
@@ -76,10 +55,7 @@ def test_planned_mission_is_uploaded_verified_and_flown_clear_of_the_obstacles(g
         assert "verified" in up.stdout
         # home, takeoff, then one waypoint per planned waypoint
         last_seq = len(plan.waypoints) + 1
-        end = time.monotonic() + 30
-        while gcs.command(400, 1).result != 0:  # arm, again after each PreArm refusal
-            assert time.monotonic() < end, "the vehicle never accepted arming"
-            gcs.expect("HEARTBEAT")
+        gcs.arm_when_ready(30.0)
         assert gcs.command(300).result == 0  # MAV_CMD_MISSION_START
         reached = []
         while not reached or reached[-1] != last_seq:

@@ -1,4 +1,5 @@
-"""Running ``python -m sitl_mock`` as a real process for the network tests."""
+"""Running ``python -m sitl_mock`` as a real process, and a pymavlink ground station to talk to
+it, for the network tests."""
 
 from __future__ import annotations
 
@@ -81,3 +82,38 @@ def wait_for(predicate, timeout_s: float = MAVLINK_SILENCE_S, what: str = "condi
         if value:
             return value
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class Gcs:
+    """A pymavlink (mavutil) ground station listening on a free UDP port of 127.0.0.1."""
+
+    def __init__(self, mavutil, url: str = "udpin:127.0.0.1:0", sysid: int = 245) -> None:
+        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=190,
+                                               dialect="common")
+        self.mav = self.conn.mav
+        self.port = self.conn.port.getsockname()[1]
+
+    def expect(self, kind, timeout_s: float = MAVLINK_SILENCE_S, where=lambda m: True):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            msg = self.conn.recv_match(type=kind, blocking=True, timeout=0.2)
+            if msg is not None and where(msg):
+                return msg
+        raise AssertionError(f"no {kind} within {timeout_s} s")
+
+    def command(self, command: int, *params: float, timeout_s: float = 5.0):
+        p = list(params) + [0.0] * (7 - len(params))
+        self.mav.command_long_send(1, 1, command, 0, *p)
+        return self.expect("COMMAND_ACK", timeout_s, lambda m: m.command == command)
+
+    def arm_when_ready(self, timeout_s: float = 15.0):
+        """Arm, asking again after each refusal (as a pilot would) until it is accepted."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if self.command(400, 1).result == 0:
+                return
+            self.expect("HEARTBEAT")  # the next heartbeat, then ask again
+        raise AssertionError("the vehicle never accepted arming")
+
+    def close(self) -> None:
+        self.conn.close()

@@ -15,48 +15,13 @@ from shapely.geometry import LineString, Polygon
 from sitl_mock.geo import LocalFrame
 from sitl_mock.track import read_track
 
-from .procs import MAVLINK_SILENCE_S, running_mock
+from .procs import MAVLINK_SILENCE_S, Gcs, running_mock
 
 pytestmark = pytest.mark.network
 
 HOME = (47.397742, 8.545594, 488.0)
 FRAME = LocalFrame(*HOME)
 KEY = bytes(range(32))
-
-
-class Gcs:
-    """A pymavlink (mavutil) ground station listening on a free UDP port of 127.0.0.1."""
-
-    def __init__(self, mavutil, url: str = "udpin:127.0.0.1:0", sysid: int = 245) -> None:
-        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=190,
-                                               dialect="common")
-        self.mav = self.conn.mav
-        self.port = self.conn.port.getsockname()[1]
-
-    def expect(self, kind, timeout_s: float = MAVLINK_SILENCE_S, where=lambda m: True):
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            msg = self.conn.recv_match(type=kind, blocking=True, timeout=0.2)
-            if msg is not None and where(msg):
-                return msg
-        raise AssertionError(f"no {kind} within {timeout_s} s")
-
-    def command(self, command: int, *params: float, timeout_s: float = 5.0):
-        p = list(params) + [0.0] * (7 - len(params))
-        self.mav.command_long_send(1, 1, command, 0, *p)
-        return self.expect("COMMAND_ACK", timeout_s, lambda m: m.command == command)
-
-    def arm_when_ready(self, timeout_s: float = 15.0):
-        """Arm, asking again after each refusal (as a pilot would) until it is accepted."""
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            if self.command(400, 1).result == 0:
-                return
-            self.expect("HEARTBEAT")  # the next heartbeat, then ask again
-        raise AssertionError("the vehicle never accepted arming")
-
-    def close(self) -> None:
-        self.conn.close()
 
 
 @pytest.fixture
