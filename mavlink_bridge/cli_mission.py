@@ -18,6 +18,7 @@ from typing import Any
 import planner
 from planner import PlannerConfig
 
+from .cli_args import number
 from .errors import BridgeInputError, LinkError, TransferRejected, UploadError
 from .files import (
     MissionFile,
@@ -50,51 +51,29 @@ SIGNING_KEY_ENV = "BLOVL_SIGNING_KEY"
 
 # -- arguments --------------------------------------------------------------------------------
 
-def _positive(kind: type, what: str):
-    def parse(text: str):
-        try:
-            v = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{what}: expected a number, got {text!r}") from None
-        if not v > 0:
-            raise argparse.ArgumentTypeError(f"{what}: must be > 0, got {text!r}")
-        return v
-    return parse
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
-
-
 def _add_link_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("connection")
     g.add_argument("--connect", required=True, metavar="URL",
                    help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD")
-    g.add_argument("--baud", type=_positive(int, "--baud"), default=None,
+    g.add_argument("--baud", type=number(int, above=0), default=None,
                    help="baud rate of a serial device given without one (default 57600)")
     g.add_argument("--role", choices=("companion", "gcs"), default="companion",
                    help="companion: the vehicle's sysid and component 191 (default); gcs: "
                         "255/190")
-    g.add_argument("--sysid", type=_positive(int, "--sysid"), default=None,
+    g.add_argument("--sysid", type=number(int, above=0), default=None,
                    help="our system id (default: the vehicle's as a companion, 255 as a gcs)")
-    g.add_argument("--target-system", type=_positive(int, "--target-system"), default=None,
+    g.add_argument("--target-system", type=number(int, above=0), default=None,
                    help="talk to the autopilot with this sysid (default: the first heard)")
     g.add_argument("--signing-key", default=None, metavar="KEY",
                    help=f"MAVLink 2 signing: 64 hex digits or a passphrase (or set "
                         f"{SIGNING_KEY_ENV})")
-    g.add_argument("--wait", type=_positive(float, "--wait"), default=10.0, metavar="S",
+    g.add_argument("--wait", type=number(float, above=0), default=10.0, metavar="S",
                    help="seconds to wait for the autopilot's heartbeat (default 10)")
-    g.add_argument("--timeout", type=_positive(float, "--timeout"), default=0.5, metavar="S",
+    g.add_argument("--timeout", type=number(float, above=0), default=0.5, metavar="S",
                    help="timeout of a step before the link is measured (default 0.5 s)")
-    g.add_argument("--retries", type=_nonneg_int, default=5,
+    g.add_argument("--retries", type=number(int, at_least=0), default=5,
                    help="retries per step (default 5)")
-    g.add_argument("--attempts", type=_positive(int, "--attempts"), default=3,
+    g.add_argument("--attempts", type=number(int, above=0), default=3,
                    help="times a transfer that timed out is started again (default 3)")
     g.add_argument("--flavour", choices=("auto", *FLAVOURS), default="auto",
                    help="mission layout: from the autopilot's heartbeat (default) or forced")

@@ -10,25 +10,7 @@ import planner
 from planner import PlannerConfig, ScenarioError
 from planner.config import EXTENSION_RULES
 
-
-def _angles(text: str) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"angles must be comma-separated degrees, got {text!r}")
-    if not vals or not all(abs(v) < 1e6 for v in vals):
-        raise argparse.ArgumentTypeError(f"angles must list finite degrees, got {text!r}")
-    return vals
-
-
-def _ints(text: str) -> tuple[int, ...]:
-    try:
-        vals = tuple(int(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
-    if not vals or min(vals) < 0:
-        raise argparse.ArgumentTypeError(f"expected non-negative integers, got {text!r}")
-    return vals
+from .cli_args import number, number_list
 
 
 def _writable(path: str, what: str) -> Path:
@@ -46,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Plan a verified path; write the plan JSON and a picture.")
     p.add_argument("scenario", help="scenario JSON or GeoJSON file")
     p.add_argument("--planner", default="blovl3d", choices=planner.PLANNERS)
-    p.add_argument("--angles", type=_angles, default=None, metavar="DEG,DEG,...",
+    p.add_argument("--angles", type=number_list(float), default=None, metavar="DEG,DEG,...",
                    help="rotation angles of the plane about the base line, degrees (blovl3d; "
                         "default the paper's 0,10,30,45,60,120,135,150,170)")
     p.add_argument("--extension", choices=EXTENSION_RULES, default="touching",
@@ -64,9 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "paper's figures; optionally the Manhattan city and the "
                                    "upload benchmark. Writes JSON with --json.")
     b.add_argument("--suite", choices=("table2", "manhattan", "upload", "all"), default="table2")
-    b.add_argument("--sizes", type=_ints, default=(50, 75, 100, 125, 150, 175, 200),
-                   metavar="N,N,...", help="obstacle counts (Table 2: 50,75,...,200)")
-    b.add_argument("--runs", type=int, default=10, help="scenarios per size (Table 2: 10)")
+    b.add_argument("--sizes", type=number_list(int, at_least=0),
+                   default=(50, 75, 100, 125, 150, 175, 200), metavar="N,N,...", help="obstacle counts (Table 2: 50,75,...,200)")
+    b.add_argument("--runs", type=number(int, above=0), default=10,
+                   help="scenarios per size (Table 2: 10)")
     b.add_argument("--seed", type=int, default=0, help="first seed of the random scenarios")
     b.add_argument("--kind", default="paper", help="scenario kind (planner.generate.KINDS)")
     b.add_argument("--json", dest="json_out", metavar="FILE", help="write the results here")
@@ -106,8 +89,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from planner import benchmark
 
     out = _writable(args.json_out, "--json") if args.json_out else None
-    if args.runs < 1:
-        raise ScenarioError(f"--runs: must be >= 1, got {args.runs}")
     results: dict = {"machine": benchmark.machine_info()}
     if args.suite in ("table2", "all"):
         t2 = benchmark.table2(sizes=args.sizes, runs=args.runs, seed=args.seed, kind=args.kind)

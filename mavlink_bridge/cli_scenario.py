@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -21,27 +20,9 @@ from planner.generate import KINDS, random_scenario
 from planner.io import load_scenario, save_scenario
 from planner.scenario import Origin, Scenario
 
+from .cli_args import number
+
 __all__ = ["cmd_random", "cmd_show", "register", "summary"]
-
-
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return n
-
-
-def _metres(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected metres >= 0, got {text!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"expected metres >= 0, got {text!r}")
-    return v
 
 
 def _origin(text: str) -> Origin:
@@ -68,11 +49,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Write a random scenario like the paper's: obstacles in a 1000 x 1000 m "
                     "area, start (26.48, 18.29, 20), target (959.76, 960.92, 150). The same "
                     "--n, --seed and --kind give the same file.")
-    r.add_argument("--n", type=_count, required=True, help="number of obstacles")
-    r.add_argument("--seed", type=_count, required=True, help="random seed (integer >= 0)")
+    r.add_argument("--n", type=number(int, at_least=0), required=True,
+                   help="number of obstacles")
+    r.add_argument("--seed", type=number(int, at_least=0), required=True,
+                   help="random seed (integer >= 0)")
     r.add_argument("--kind", choices=KINDS, default="paper",
                    help="obstacle kind (default: %(default)s)")
-    r.add_argument("--clearance", type=_metres, default=5.0, metavar="M",
+    r.add_argument("--clearance", type=number(float, at_least=0), default=5.0, metavar="M",
                    help="distance the path must keep from obstacles, m (default: %(default)s)")
     r.add_argument("--origin", type=_origin, default=None, metavar="LAT,LON[,ALT]",
                    help="geographic origin of the local frame (WGS84 degrees, m AMSL)")
