@@ -50,7 +50,7 @@ class PlaneFrame:
     @property
     def normal(self) -> np.ndarray:
         """Unit normal ``axis_u x axis_v``."""
-        return np.cross(self.axis_u, self.axis_v)
+        return _cross3(self.axis_u, self.axis_v)
 
     @property
     def basis(self) -> np.ndarray:
@@ -73,6 +73,12 @@ class PlaneFrame:
         return self.origin[2] + q[:, 0] * self.axis_u[2] + q[:, 1] * self.axis_v[2]
 
 
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors (np.cross costs more than the product itself at this size)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def base_plane(u_start: np.ndarray, u_target: np.ndarray) -> PlaneFrame:
     """Algorithm 4: the local plane through BL3D (u_start -> u_target) and the horizontal line
     through u_start orthogonal to it. Origin u_start, x-axis BL3D-perpendicular, y-axis BL3D.
@@ -83,7 +89,7 @@ def base_plane(u_start: np.ndarray, u_target: np.ndarray) -> PlaneFrame:
     s = np.asarray(u_start, dtype=float)
     t = np.asarray(u_target, dtype=float)
     d = _unit(t - s)
-    h = np.cross(d, _Z)  # horizontal, orthogonal to d, to the right of travel
+    h = _cross3(d, _Z)  # horizontal, orthogonal to d, to the right of travel
     if np.linalg.norm(h) < 1e-12:
         h = np.array([1.0, 0.0, 0.0])
     h = _unit(h)
@@ -99,7 +105,7 @@ def rotate3d(frame: PlaneFrame, angle_deg: float) -> PlaneFrame:
     a = math.radians(float(angle_deg))
     d = frame.axis_v
     h = frame.base_u
-    w = np.cross(h, d)  # orthonormal to both; its up component is >= 0
+    w = _cross3(h, d)  # orthonormal to both; its up component is >= 0
     u = math.cos(a) * h + math.sin(a) * w
     u = u / np.linalg.norm(u)
     return PlaneFrame(origin=frame.origin, axis_u=u, axis_v=d, base_u=h, angle_deg=float(angle_deg))

@@ -29,6 +29,7 @@ import shapely
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra, floyd_warshall
 
+from . import _kernels
 from .errors import NoPathError
 
 __all__ = ["PlaneWorld", "RingSet", "segments_blocked", "shortest_path"]
@@ -37,6 +38,9 @@ __all__ = ["PlaneWorld", "RingSet", "segments_blocked", "shortest_path"]
 TOL_M = 1e-7
 #: Sine tolerance of the angle tests at vertices.
 TOL_SIN = 1e-10
+#: Use the compiled kernels of planner._kernels where numba is there (tests switch it off to
+#: compare with the numpy code).
+USE_JIT = True
 #: Above this many (segment x edge) pairs, candidate pairs come from an STRtree.
 _DENSE_LIMIT = 400_000
 
@@ -230,6 +234,22 @@ class RingSet:
     def __len__(self) -> int:
         return len(self.verts)
 
+    def kernel_args(self) -> tuple:
+        """The arrays the compiled kernels take, in their order (made once)."""
+        args = self._cache.get("kernel")
+        if args is None:
+            r = np.arange(self.n_rings)
+            rstart = np.searchsorted(self.owner, r, side="left").astype(np.int64)
+            rend = np.searchsorted(self.owner, r, side="right").astype(np.int64)
+            c = np.ascontiguousarray
+            args = (c(self.verts, dtype=float), c(self.nxt, dtype=np.int64),
+                    c(self.prv, dtype=np.int64), c(self.owner, dtype=np.int64), c(self.eo, dtype=float),
+                    c(self.ei, dtype=float), c(self.elen, dtype=float),
+                    c(self.convex, dtype=bool), c(self.ebox, dtype=float), rstart, rend,
+                    c(self.pbox, dtype=float))
+            self._cache["kernel"] = args
+        return args
+
     def edge_tree(self) -> shapely.STRtree:
         tree = self._cache.get("tree")
         if tree is None:
@@ -382,6 +402,23 @@ def segments_blocked(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray |
     segment leaving a vertex into its own obstacle (a diagonal) is caught.
     """
     a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    if _kernels.AVAILABLE and USE_JIT:
+        m, n = len(a), len(rs)
+        if m == 0 or n == 0:
+            return np.zeros(m, dtype=bool)
+        neg = np.full(m, -1, dtype=np.int64)
+        ia = neg if ia is None else np.ascontiguousarray(ia, dtype=np.int64)
+        ib = neg if ib is None else np.ascontiguousarray(ib, dtype=np.int64)
+        if m * n > _DENSE_LIMIT:
+            seg, edge = _candidate_pairs(rs, a, b)
+            order = np.argsort(seg, kind="stable")
+            ptr = np.searchsorted(seg[order], np.arange(m + 1)).astype(np.int64)
+            cand = np.ascontiguousarray(edge[order], dtype=np.int64)
+        else:
+            ptr = cand = np.zeros(0, dtype=np.int64)
+        return _kernels.blocked(*rs.kernel_args(), np.ascontiguousarray(a),
+                                np.ascontiguousarray(b), ia, ib, ptr, cand)
     s, _ = _blocking(rs, a, b, ia, ib)
     out = np.zeros(len(a), dtype=bool)
     out[s] = True
@@ -419,6 +456,9 @@ class _Graph:
 def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
     nodes = np.nonzero(node_mask)[0]
     k = len(nodes)
+    if _kernels.AVAILABLE and USE_JIT and 0 < k <= _ALL_PAIRS_MAX_NODES:
+        dist, pred = _kernels.all_pairs_graph(*rs.kernel_args(), nodes.astype(np.int64))
+        return _Graph(rings=rs, nodes=nodes, matrix=None, dist=dist, pred=pred)
     if k >= 2:
         i, j = np.triu_indices(k, 1)
         vi, vj = nodes[i], nodes[j]
@@ -444,6 +484,14 @@ def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
 def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray) -> np.ndarray | None:
     """Shortest path s -> t in graph ``g`` plus the edges of s and t; None if none exists."""
     rs = g.rings
+    if g.dist is not None and _kernels.AVAILABLE and USE_JIT:
+        chain = _kernels.dense_path(*rs.kernel_args(), g.nodes.astype(np.int64), g.dist, g.pred, float(s[0]),
+                                    float(s[1]), float(t[0]), float(t[1]))
+        if chain[0] == -2:
+            return np.stack([s, t])
+        if chain[0] == -1:
+            return None
+        return np.concatenate([s[None], rs.verts[g.nodes[chain]], t[None]])
     k = len(g.nodes)
     pts = rs.verts[g.nodes]
     # one batch: s -> t, s -> nodes, t -> nodes (each node end tangent to its obstacle)
@@ -512,22 +560,26 @@ def shortest_path(polygons: Sequence, s: np.ndarray, t: np.ndarray) -> np.ndarra
 
 
 def _components(polys: np.ndarray, bounds: np.ndarray | None = None) -> np.ndarray:
-    """Component label of each polygon under 'touches or overlaps', transitively."""
+    """Component label of each polygon under 'touches or overlaps', transitively (closer than
+    TOL_M counts as touching). Labels are numbered in the order of each component's lowest
+    polygon."""
     n = len(polys)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
     if n <= 600:
         # bounding boxes first (numpy), then the exact test on the overlapping pairs only
         b = shapely.bounds(polys) if bounds is None else bounds
-        i, j = np.nonzero(np.triu((b[:, None, 0] <= b[None, :, 2]) & (b[:, None, 2] >= b[None, :, 0])
-                                  & (b[:, None, 1] <= b[None, :, 3])
-                                  & (b[:, None, 3] >= b[None, :, 1]), 1))
+        lo, hi = b[:, :2] - TOL_M, b[:, 2:] + TOL_M
+        i, j = np.nonzero(np.triu((lo[:, None, 0] <= hi[None, :, 0])
+                                  & (hi[:, None, 0] >= lo[None, :, 0])
+                                  & (lo[:, None, 1] <= hi[None, :, 1])
+                                  & (hi[:, None, 1] >= lo[None, :, 1]), 1))
         if len(i):
-            hit = shapely.intersects(polys[i], polys[j])
+            hit = shapely.dwithin(polys[i], polys[j], TOL_M)
             i, j = i[hit], j[hit]
     else:
         tree = shapely.STRtree(polys)
-        i, j = tree.query(polys, predicate="intersects")
+        i, j = tree.query(polys, predicate="dwithin", distance=TOL_M)
     if len(i) == 0:
         return np.arange(n)
     mat = csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
@@ -595,7 +647,7 @@ class PlaneWorld:
         self.extension = extension
         self.node_ok = node_ok
         self._labels: np.ndarray | None = None
-        self._blobs: dict[int, RingSet] = {}
+        self._blobs: dict = {}
         self._graphs: dict[frozenset, _Graph] = {}
         self._core_cache: dict[tuple[bytes, bytes], np.ndarray] = {}
         self.core_calls = 0
@@ -611,15 +663,22 @@ class PlaneWorld:
     def labels(self) -> np.ndarray:
         """Group of each section under 'touches or overlaps, transitively'."""
         if self._labels is None:
-            self._labels = _components(self.atoms.polygons, self.atoms.pbox)
+            if _kernels.AVAILABLE and USE_JIT:
+                self._labels = _kernels.touch_components(*self.atoms.kernel_args(), TOL_M)
+            else:
+                self._labels = _components(self.atoms.polygons, self.atoms.pbox)
         return self._labels
 
     def crossed(self, s: np.ndarray, t: np.ndarray) -> frozenset:
         """O_BL for the base line s -> t: the groups (extension="touching") or the sections
         (extension="none") it enters. A section is entered when its interior is; running along
         the shared wall of two touching sections enters neither."""
-        _, v = _blocking(self.atoms, s[None], t[None], None, None)
-        hit = np.unique(self.atoms.owner[v])
+        if _kernels.AVAILABLE and USE_JIT:
+            hit = np.nonzero(_kernels.entered(*self.atoms.kernel_args(), float(s[0]),
+                                              float(s[1]), float(t[0]), float(t[1])))[0]
+        else:
+            _, v = _blocking(self.atoms, s[None], t[None], None, None)
+            hit = np.unique(self.atoms.owner[v])
         if self.extension == "touching" and len(hit):
             hit = np.unique(self.labels[hit])
         return frozenset(int(h) for h in hit)
@@ -632,47 +691,79 @@ class PlaneWorld:
                 np.zeros(0, dtype=np.int64)
         return np.array(sorted(hit), dtype=np.int64)
 
-    def _blob(self, group: int) -> tuple[RingSet, np.ndarray]:
-        """One group's obstacles (touching rule) and which of their vertices may be nodes.
+    @property
+    def _group_sizes(self) -> np.ndarray:
+        sizes = self._blobs.get("sizes")
+        if sizes is None:
+            sizes = np.bincount(self.labels) if len(self.labels) else np.zeros(0, dtype=np.int64)
+            self._blobs["sizes"] = sizes
+        return sizes
 
-        A small group keeps its sections as they are: a shortest path never bends at the notches
-        where overlapping sections cross (they are concave), so no union is needed, only the
-        vertices inside or on another section of the group are no nodes (which also keeps every
-        node off other obstacles' boundaries, as the visibility test needs). A large group (a
-        city block of row houses) is merged into one outline, which has far fewer vertices.
-        """
-        got = self._blobs.get(group)
-        if got is None:
+    def _small_group_nodes(self) -> np.ndarray:
+        """Which vertices of the sections may be nodes when their group is small (see _graph):
+        the convex ones that lie neither inside nor on another section of their group."""
+        ok = self._blobs.get("small")
+        if ok is None:
+            atoms = self.atoms
+            ok = atoms.convex.copy()
+            sizes = self._group_sizes
+            if len(sizes) and sizes.max() > 1:
+                if _kernels.AVAILABLE and USE_JIT:
+                    ok &= ~_kernels.shared_vertices(*atoms.kernel_args(), self.labels, TOL_M)
+                else:
+                    polys = atoms.polygons
+                    for group in np.nonzero((sizes > 1) & (sizes <= _SMALL_GROUP))[0]:
+                        idx = np.nonzero(self.labels == group)[0]
+                        vs = np.nonzero(np.isin(atoms.owner, idx))[0]
+                        near = shapely.dwithin(shapely.points(atoms.verts[vs])[:, None],
+                                               polys[idx][None, :], TOL_M)
+                        near[idx[None, :] == atoms.owner[vs][:, None]] = False
+                        ok[vs] &= ~near.any(axis=1)
+            self._blobs["small"] = ok
+        return ok
+
+    def _merged(self, group: int) -> RingSet:
+        """A large group's sections merged into one outline (cached)."""
+        rs = self._blobs.get(group)
+        if rs is None:
             idx = np.nonzero(self.labels == group)[0]
-            if len(idx) <= _SMALL_GROUP:
-                rs = self.atoms.subset(idx)
-                ok = rs.convex.copy()
-                if len(idx) > 1:
-                    polys = rs.polygons
-                    near = shapely.dwithin(shapely.points(rs.verts)[:, None], polys[None, :],
-                                           TOL_M)
-                    near[np.arange(len(rs)), rs.owner] = False
-                    ok &= ~near.any(axis=1)
-            else:
-                rs = RingSet.from_polygons(
-                    _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64)))
-                ok = rs.convex.copy()
-            got = (rs, ok)
-            self._blobs[group] = got
-        return got
+            rs = RingSet.from_polygons(
+                _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64)))
+            self._blobs[group] = rs
+        return rs
 
     def _graph(self, members: frozenset) -> _Graph:
+        """The reduced visibility graph among the obstacles of ``members`` (groups or sections).
+
+        Touching rule: a small group keeps its sections as they are. A shortest path never bends
+        at the notches where overlapping sections cross (they are concave), so no union is
+        needed; only the vertices inside or on another section of the group are no nodes (which
+        also keeps every node off other obstacles' boundaries, as the visibility test needs). A
+        large group (a city block of row houses) is merged into one outline, which has far fewer
+        vertices.
+        """
         g = self._graphs.get(members)
         if g is None:
             if self.extension == "touching":
-                parts = [self._blob(m) for m in sorted(members)]
-                rs = RingSet.concat([p[0] for p in parts])
-                mask = np.concatenate([p[1] for p in parts]) if parts else rs.convex.copy()
+                sizes = self._group_sizes
+                order = sorted(members)
+                small = [m for m in order if sizes[m] <= _SMALL_GROUP]
+                parts, masks = [], []
+                if small:
+                    keep = np.isin(self.labels, small)
+                    parts.append(self.atoms.subset(np.nonzero(keep)[0]))
+                    masks.append(self._small_group_nodes()[keep[self.atoms.owner]])
+                for m in order:
+                    if sizes[m] > _SMALL_GROUP:
+                        parts.append(self._merged(m))
+                        masks.append(parts[-1].convex)
+                rs = RingSet.concat(parts)
+                mask = np.concatenate(masks) if masks else rs.convex.copy()
             else:
                 rs = RingSet.from_polygons(_merge(self.atoms.polygons[sorted(members)]))
                 mask = rs.convex.copy()
             if self.node_ok is not None and len(rs):
-                mask &= self.node_ok(rs.verts)
+                mask = mask & self.node_ok(rs.verts)
             g = _build_graph(rs, mask)
             self._graphs[members] = g
         return g

@@ -1,0 +1,418 @@
+"""Compiled (numba) versions of the hottest 2D kernels of :mod:`planner.visibility`.
+
+A plan calls the visibility test a few thousand times on small inputs; in numpy each call costs
+tens of array operations, so the time goes to their overhead. These loops do the same tests, with
+the same tolerances and in the same order of cases, as the numpy code they replace, which stays
+in :mod:`planner.visibility` as the reference (the tests compare the two) and as the fallback when
+numba is missing or ``BLOVL_NO_JIT=1`` is set.
+
+Compiled code is cached on disk (``cache=True``): the first run on a machine compiles for a few
+seconds, later runs load it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+try:  # numba is a dependency where it has wheels; elsewhere the numpy code runs
+    if os.environ.get("BLOVL_NO_JIT", "") not in ("", "0"):
+        raise ImportError("BLOVL_NO_JIT is set")
+    from numba import njit
+except ImportError:  # pragma: no cover - depends on the platform
+    njit = None
+
+AVAILABLE = njit is not None
+
+#: Must equal visibility.TOL_M and visibility.TOL_SIN (checked by the tests).
+TOL_M = 1e-7
+TOL_SIN = 1e-10
+
+
+def _jit(fn):
+    return njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+@_jit
+def _enters(eo, ei, convex, v, dx, dy):
+    """Whether direction (dx, dy) from vertex v points strictly into its obstacle."""
+    ln = math.hypot(dx, dy)
+    if ln == 0.0:
+        return False
+    s1 = (eo[v, 0] * dy - eo[v, 1] * dx) / ln
+    s2 = (dx * ei[v, 1] - dy * ei[v, 0]) / ln
+    if convex[v]:
+        return s1 > TOL_SIN and s2 > TOL_SIN
+    return s2 > TOL_SIN or s1 > TOL_SIN
+
+
+@_jit
+def _edge_blocks(verts, eo, ei, elen, convex, e, ax, ay, dx, dy, ld):
+    """Whether the segment from (ax, ay) along (dx, dy) (length ld, never 0) enters the
+    obstacle through edge e: a proper crossing, or passing through e's start vertex into the
+    interior angle there."""
+    r0x = verts[e, 0] - ax
+    r0y = verts[e, 1] - ay
+    eux = eo[e, 0]
+    euy = eo[e, 1]
+    dxe = dx * euy - dy * eux
+    o1 = (dx * r0y - dy * r0x) / ld
+    o2 = o1 + dxe * elen[e] / ld
+    on_line = abs(o1) <= TOL_M
+    if not (o1 * o2 < 0.0 or on_line):
+        return False
+    o3 = euy * r0x - eux * r0y
+    o4 = o3 - dxe
+    if ((o1 > TOL_M and o2 < -TOL_M) or (o1 < -TOL_M and o2 > TOL_M)) and \
+            ((o3 > TOL_M and o4 < -TOL_M) or (o3 < -TOL_M and o4 > TOL_M)):
+        return True
+    if on_line:
+        t = (r0x * dx + r0y * dy) / (ld * ld)
+        tol_t = TOL_M / ld
+        if tol_t < t < 1.0 - tol_t:
+            return _enters(eo, ei, convex, e, dx, dy) or _enters(eo, ei, convex, e, -dx, -dy)
+    return False
+
+
+@_jit
+def _deep_inside(verts, nxt, lo, hi, px, py):
+    """Whether (px, py) lies inside ring lo..hi-1 and farther than TOL_M from its boundary."""
+    return not _near_ring(verts, nxt, lo, hi, px, py, TOL_M) and \
+        _inside_ring(verts, nxt, lo, hi, px, py)
+
+
+@_jit
+def _near_ring(verts, nxt, lo, hi, px, py, tol):
+    """Whether (px, py) lies within ``tol`` of the boundary of ring lo..hi-1."""
+    for k in range(lo, hi):
+        f = nxt[k]
+        if _point_segment_distance(px, py, verts[k, 0], verts[k, 1], verts[f, 0],
+                                   verts[f, 1]) <= tol:
+            return True
+    return False
+
+
+@_jit
+def _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, ax, ay, bx, by,
+                 va, vb, edges, hits):
+    """Test one segment against the listed edges (all when ``edges`` has a single -1).
+
+    With ``hits`` empty: return at the first way in (True) or False. Otherwise mark in ``hits``
+    every ring the segment enters and return whether any."""
+    collect = len(hits) > 0
+    dx = bx - ax
+    dy = by - ay
+    ld = math.hypot(dx, dy)
+    if ld == 0.0:
+        ld = 1.0
+    found = False
+    if va >= 0 and _enters(eo, ei, convex, va, dx, dy):
+        if not collect:
+            return True
+        found = True
+        hits[owner[va]] = True
+    if vb >= 0 and _enters(eo, ei, convex, vb, -dx, -dy):
+        if not collect:
+            return True
+        found = True
+        hits[owner[vb]] = True
+    xlo = min(ax, bx)
+    xhi = max(ax, bx)
+    ylo = min(ay, by)
+    yhi = max(ay, by)
+    all_edges = len(edges) == 1 and edges[0] < 0
+    n = len(verts) if all_edges else len(edges)
+    for q in range(n):
+        e = q if all_edges else edges[q]
+        if xlo > ebox[e, 2] or xhi < ebox[e, 0] or ylo > ebox[e, 3] or yhi < ebox[e, 1]:
+            continue
+        if _edge_blocks(verts, eo, ei, elen, convex, e, ax, ay, dx, dy, ld):
+            if not collect:
+                return True
+            found = True
+            hits[owner[e]] = True
+    if va < 0 and vb < 0:
+        # a segment between two points that are not vertices can lie wholly inside a polygon
+        mx = 0.5 * (ax + bx)
+        my = 0.5 * (ay + by)
+        for r in range(len(rstart)):
+            if rend[r] <= rstart[r]:
+                continue
+            if not (pbox[r, 0] < mx < pbox[r, 2] and pbox[r, 1] < my < pbox[r, 3]):
+                continue
+            if collect and hits[r]:
+                continue
+            if _deep_inside(verts, nxt, rstart[r], rend[r], mx, my):
+                if not collect:
+                    return True
+                found = True
+                hits[r] = True
+    return found
+
+
+@_jit
+def blocked(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, a, b, ia, ib,
+            cand_ptr, cand_edge):
+    """Bool (m,): whether segment a[i] -> b[i] enters an obstacle. ``ia``/``ib``: the vertex
+    index of an endpoint or -1. ``cand_ptr``/``cand_edge``: the candidate edges of each segment
+    in CSR form, or ``cand_ptr`` empty to test every edge (with bounding boxes)."""
+    m = len(a)
+    out = np.zeros(m, dtype=np.bool_)
+    every = np.full(1, -1, dtype=np.int64)
+    none = np.zeros(0, dtype=np.bool_)
+    for i in range(m):
+        edges = every if len(cand_ptr) == 0 else cand_edge[cand_ptr[i]:cand_ptr[i + 1]]
+        out[i] = _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                              a[i, 0], a[i, 1], b[i, 0], b[i, 1], ia[i], ib[i], edges, none)
+    return out
+
+
+@_jit
+def entered(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, ax, ay, bx, by):
+    """Bool (n_rings,): the rings that the segment (ax, ay) -> (bx, by) enters (ends free)."""
+    hits = np.zeros(max(1, len(rstart)), dtype=np.bool_)
+    if len(rstart) == 0:
+        return hits[:0]
+    _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, ax, ay, bx, by,
+                 -1, -1, np.full(1, -1, dtype=np.int64), hits)
+    return hits
+
+
+@_jit
+def _tangent(verts, nxt, prv, v, ox, oy):
+    """Whether the line from vertex v to (ox, oy) keeps both ring neighbours of v on one side."""
+    cx = verts[v, 0]
+    cy = verts[v, 1]
+    dx = ox - cx
+    dy = oy - cy
+    ld = math.hypot(dx, dy)
+    if ld == 0.0:
+        ld = 1.0
+    p = prv[v]
+    q = nxt[v]
+    o1 = (dx * (verts[p, 1] - cy) - dy * (verts[p, 0] - cx)) / ld
+    o2 = (dx * (verts[q, 1] - cy) - dy * (verts[q, 0] - cx)) / ld
+    return not ((o1 > TOL_M and o2 < -TOL_M) or (o1 < -TOL_M and o2 > TOL_M))
+
+
+@_jit
+def all_pairs_graph(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                    nodes):
+    """The reduced visibility graph among ``nodes`` (vertex indices) and its all-pairs shortest
+    paths (Floyd-Warshall): (dist (k, k), pred (k, k)) with pred[i, j] the node before j on the
+    path from i (-9999 where there is none), as scipy's floyd_warshall gives them."""
+    k = len(nodes)
+    dist = np.full((k, k), np.inf)
+    pred = np.full((k, k), -9999, dtype=np.int64)
+    every = np.full(1, -1, dtype=np.int64)
+    none = np.zeros(0, dtype=np.bool_)
+    for i in range(k):
+        dist[i, i] = 0.0
+    for i in range(k):
+        vi = nodes[i]
+        xi = verts[vi, 0]
+        yi = verts[vi, 1]
+        for j in range(i + 1, k):
+            vj = nodes[j]
+            xj = verts[vj, 0]
+            yj = verts[vj, 1]
+            if not (_tangent(verts, nxt, prv, vi, xj, yj) and _tangent(verts, nxt, prv, vj, xi, yi)):
+                continue
+            if _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                            xi, yi, xj, yj, vi, vj, every, none):
+                continue
+            w = math.hypot(xj - xi, yj - yi) + 1e-12
+            dist[i, j] = w
+            dist[j, i] = w
+            pred[i, j] = i
+            pred[j, i] = j
+    for m in range(k):
+        for i in range(k):
+            dim = dist[i, m]
+            if dim == np.inf or i == m:
+                continue
+            for j in range(k):
+                nd = dim + dist[m, j]
+                if nd < dist[i, j]:
+                    dist[i, j] = nd
+                    pred[i, j] = pred[m, j]
+    return dist, pred
+
+
+@_jit
+def _point_segment_distance(px, py, x0, y0, x1, y1):
+    ex = x1 - x0
+    ey = y1 - y0
+    l2 = ex * ex + ey * ey
+    t = 0.0 if l2 == 0.0 else ((px - x0) * ex + (py - y0) * ey) / l2
+    t = min(1.0, max(0.0, t))
+    return math.hypot(px - x0 - t * ex, py - y0 - t * ey)
+
+
+@_jit
+def _segments_near(ax, ay, bx, by, cx, cy, dx, dy, tol):
+    """Whether segments ab and cd cross or come within ``tol`` of each other."""
+    d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if ((d1 > 0.0 and d2 < 0.0) or (d1 < 0.0 and d2 > 0.0)) and \
+            ((d3 > 0.0 and d4 < 0.0) or (d3 < 0.0 and d4 > 0.0)):
+        return True
+    return (_point_segment_distance(ax, ay, cx, cy, dx, dy) <= tol
+            or _point_segment_distance(bx, by, cx, cy, dx, dy) <= tol
+            or _point_segment_distance(cx, cy, ax, ay, bx, by) <= tol
+            or _point_segment_distance(dx, dy, ax, ay, bx, by) <= tol)
+
+
+@_jit
+def _inside_ring(verts, nxt, lo, hi, px, py):
+    inside = False
+    for k in range(lo, hi):
+        y0 = verts[k, 1]
+        y1 = verts[nxt[k], 1]
+        if (y0 > py) != (y1 > py):
+            x0 = verts[k, 0]
+            if px < x0 + (py - y0) * (verts[nxt[k], 0] - x0) / (y1 - y0):
+                inside = not inside
+    return inside
+
+
+@_jit
+def _rings_near(verts, nxt, ebox, rstart, rend, r, q, tol):
+    """Whether rings r and q overlap or come within ``tol`` of each other."""
+    for e in range(rstart[r], rend[r]):
+        for f in range(rstart[q], rend[q]):
+            if ebox[e, 0] > ebox[f, 2] + tol or ebox[f, 0] > ebox[e, 2] + tol or \
+                    ebox[e, 1] > ebox[f, 3] + tol or ebox[f, 1] > ebox[e, 3] + tol:
+                continue
+            if _segments_near(verts[e, 0], verts[e, 1], verts[nxt[e], 0], verts[nxt[e], 1],
+                              verts[f, 0], verts[f, 1], verts[nxt[f], 0], verts[nxt[f], 1], tol):
+                return True
+    # no boundaries meet: one ring is inside the other or they are apart
+    if rend[r] > rstart[r] and _inside_ring(verts, nxt, rstart[q], rend[q],
+                                            verts[rstart[r], 0], verts[rstart[r], 1]):
+        return True
+    return rend[q] > rstart[q] and _inside_ring(verts, nxt, rstart[r], rend[r],
+                                                verts[rstart[q], 0], verts[rstart[q], 1])
+
+
+@_jit
+def _find(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@_jit
+def touch_components(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, tol):
+    """Component label of each ring under 'overlaps or comes within tol', transitively. Labels
+    are numbered in the order of each component's lowest ring."""
+    n = len(rstart)
+    parent = np.arange(n)
+    order = np.argsort(pbox[:, 0])
+    # sweep along x over the bounding boxes
+    for a in range(n):
+        r = order[a]
+        for b in range(a + 1, n):
+            q = order[b]
+            if pbox[q, 0] > pbox[r, 2] + tol:
+                break
+            if pbox[q, 1] > pbox[r, 3] + tol or pbox[r, 1] > pbox[q, 3] + tol:
+                continue
+            if _find(parent, r) == _find(parent, q):
+                continue
+            if _rings_near(verts, nxt, ebox, rstart, rend, r, q, tol):
+                parent[_find(parent, r)] = _find(parent, q)
+    labels = np.empty(n, dtype=np.int64)
+    first = np.full(n, -1, dtype=np.int64)
+    count = 0
+    for r in range(n):
+        root = _find(parent, r)
+        if first[root] < 0:
+            first[root] = count
+            count += 1
+        labels[r] = first[root]
+    return labels
+
+
+@_jit
+def dense_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
+               dist, pred, sx, sy, tx, ty):
+    """Shortest path s -> t through a graph with all-pairs distances (see all_pairs_graph):
+    the nodes s and t see with a tangent edge join it. Returns the node positions along the
+    path, [-2] when s sees t directly, or [-1] when there is no path."""
+    every = np.full(1, -1, dtype=np.int64)
+    none = np.zeros(0, dtype=np.bool_)
+    if not _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                        sx, sy, tx, ty, -1, -1, every, none):
+        return np.full(1, -2, dtype=np.int64)
+    k = len(nodes)
+    ds = np.full(k, np.inf)
+    dt = np.full(k, np.inf)
+    for q in range(k):
+        v = nodes[q]
+        x = verts[v, 0]
+        y = verts[v, 1]
+        if _tangent(verts, nxt, prv, v, sx, sy) and not _one_segment(
+                verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                sx, sy, x, y, -1, v, every, none):
+            ds[q] = math.hypot(x - sx, y - sy)
+        if _tangent(verts, nxt, prv, v, tx, ty) and not _one_segment(
+                verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                tx, ty, x, y, -1, v, every, none):
+            dt[q] = math.hypot(x - tx, y - ty)
+    best = np.inf
+    bi = -1
+    bj = -1
+    for i in range(k):
+        if ds[i] == np.inf:
+            continue
+        for j in range(k):
+            if dt[j] == np.inf:
+                continue
+            tot = ds[i] + dist[i, j] + dt[j]
+            if tot < best:
+                best = tot
+                bi = i
+                bj = j
+    if bi < 0:
+        return np.full(1, -1, dtype=np.int64)
+    chain = np.empty(k, dtype=np.int64)
+    n = 0
+    c = bj
+    chain[n] = c
+    n += 1
+    while c != bi:
+        c = pred[bi, c]
+        chain[n] = c
+        n += 1
+    return chain[:n][::-1].copy()
+
+
+@_jit
+def shared_vertices(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                    labels, tol):
+    """Bool (n,): the vertices that lie inside, or within ``tol`` of, another ring of the same
+    group (``labels``: the group of each ring)."""
+    n = len(verts)
+    out = np.zeros(n, dtype=np.bool_)
+    nr = len(rstart)
+    for v in range(n):
+        r = owner[v]
+        x = verts[v, 0]
+        y = verts[v, 1]
+        for q in range(nr):
+            if q == r or labels[q] != labels[r]:
+                continue
+            if x < pbox[q, 0] - tol or x > pbox[q, 2] + tol or y < pbox[q, 1] - tol or \
+                    y > pbox[q, 3] + tol:
+                continue
+            if _near_ring(verts, nxt, rstart[q], rend[q], x, y, tol) or \
+                    _inside_ring(verts, nxt, rstart[q], rend[q], x, y):
+                out[v] = True
+                break
+    return out

@@ -1,0 +1,126 @@
+"""The compiled kernels (planner/_kernels.py) give the same answers as the numpy code they
+replace, on random obstacles with the degenerate cases a plane produces: shared walls, segments
+along edges and through vertices, vertices on other obstacles."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner import PlannerConfig, _kernels, plan
+from planner import visibility as vis
+from planner.generate import random_scenario
+from planner.visibility import PlaneWorld, RingSet, segments_blocked
+
+pytestmark = pytest.mark.skipif(not _kernels.AVAILABLE,
+                                reason="numba is not installed or BLOVL_NO_JIT is set: only the "
+                                       "numpy code runs, there is nothing to compare")
+
+
+def test_tolerances_are_the_same():
+    assert _kernels.TOL_M == vis.TOL_M
+    assert _kernels.TOL_SIN == vis.TOL_SIN
+
+
+def _obstacles(draw_seed: int) -> list[shapely.Polygon]:
+    """Boxes on a 10 m grid (so that many share walls and corners), some rotated or non-convex."""
+    rng = np.random.default_rng(draw_seed)
+    polys = []
+    for _ in range(int(rng.integers(2, 9))):
+        x0, y0 = rng.integers(0, 8, size=2) * 10.0
+        w, h = rng.integers(1, 4, size=2) * 10.0
+        kind = rng.integers(0, 3)
+        if kind == 0:
+            polys.append(shapely.box(x0, y0, x0 + w, y0 + h))
+        elif kind == 1:  # an L
+            polys.append(shapely.Polygon([(x0, y0), (x0 + w, y0), (x0 + w, y0 + 10),
+                                          (x0 + 10, y0 + 10), (x0 + 10, y0 + h + 10),
+                                          (x0, y0 + h + 10)]))
+        else:
+            polys.append(shapely.affinity.rotate(shapely.box(x0, y0, x0 + w, y0 + h),
+                                                 float(rng.integers(0, 90)), origin=(x0, y0)))
+    return polys
+
+
+def _segments(rs: RingSet, rng: np.random.Generator, m: int):
+    """Segments between vertices, grid points and random points, with their vertex indices."""
+    grid = np.stack(np.meshgrid(np.arange(0, 110, 10.0), np.arange(0, 110, 10.0)), -1).reshape(-1, 2)
+    pool = np.concatenate([rs.verts, grid, rng.uniform(-5, 105, size=(20, 2))])
+    idx = np.concatenate([np.arange(len(rs.verts)), np.full(len(grid) + 20, -1)])
+    i = rng.integers(0, len(pool), size=m)
+    j = rng.integers(0, len(pool), size=m)
+    return pool[i], pool[j], idx[i], idx[j]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_segments_blocked_agrees(seed):
+    rs = RingSet.from_polygons(_obstacles(seed))
+    a, b, ia, ib = _segments(rs, np.random.default_rng(seed), 400)
+    compiled = segments_blocked(rs, a, b, ia, ib)
+    vis.USE_JIT = False
+    try:
+        reference = segments_blocked(rs, a, b, ia, ib)
+    finally:
+        vis.USE_JIT = True
+    bad = np.nonzero(compiled != reference)[0]
+    assert len(bad) == 0, [(a[k].tolist(), b[k].tolist(), int(ia[k]), int(ib[k])) for k in bad[:5]]
+
+
+def test_segments_blocked_agrees_with_candidate_lists(monkeypatch):
+    """Above the dense limit the candidate edges come from an STRtree (CSR lists)."""
+    rs = RingSet.from_polygons(_obstacles(7))
+    a, b, ia, ib = _segments(rs, np.random.default_rng(7), 3000)
+    monkeypatch.setattr(vis, "_DENSE_LIMIT", 10)
+    compiled = segments_blocked(rs, a, b, ia, ib)
+    monkeypatch.setattr(vis, "USE_JIT", False)
+    assert np.array_equal(compiled, segments_blocked(rs, a, b, ia, ib))
+
+
+def _partition(labels: np.ndarray) -> set[frozenset]:
+    return {frozenset(np.nonzero(labels == g)[0].tolist()) for g in np.unique(labels)}
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_groups_nodes_and_core_agree(seed):
+    polys = _obstacles(seed)
+    rng = np.random.default_rng(seed)
+    s, t = rng.uniform(-5, 105, size=(2, 2))
+    worlds = []
+    for jit in (True, False):
+        vis.USE_JIT = jit
+        try:
+            w = PlaneWorld(polys)
+            labels = w.labels
+            nodes = w._small_group_nodes()
+            crossed = w.o_bl(s, t)
+            try:
+                length = float(np.sum(np.hypot(*np.diff(w.exact(s, t), axis=0).T)))
+            except vis.NoPathError:
+                length = None
+            worlds.append((_partition(labels), nodes, crossed, length))
+        finally:
+            vis.USE_JIT = True
+    (p1, n1, c1, l1), (p2, n2, c2, l2) = worlds
+    assert p1 == p2
+    assert np.array_equal(n1, n2)
+    assert np.array_equal(c1, c2)
+    assert (l1 is None) == (l2 is None)
+    if l1 is not None:
+        assert l1 == pytest.approx(l2, abs=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["paper", "rotated", "convex", "city"])
+def test_whole_plans_agree(kind, monkeypatch):
+    """blovl3d through the kernels and through numpy: the same path length."""
+    scenario = random_scenario(60, seed=11, kind=kind)
+    config = PlannerConfig(planner="blovl3d")
+    compiled = plan(scenario, config)
+    monkeypatch.setattr(vis, "USE_JIT", False)
+    reference = plan(scenario, config)
+    assert compiled.length_m == pytest.approx(reference.length_m, rel=1e-9)
+    assert np.allclose(compiled.waypoints, reference.waypoints, atol=1e-6)
