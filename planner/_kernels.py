@@ -32,7 +32,7 @@ TOL_SIN = 1e-10
 
 
 def _jit(fn):
-    return njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+    return njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else fn
 
 
 @_jit
@@ -416,3 +416,102 @@ def shared_vertices(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, 
                 out[v] = True
                 break
     return out
+
+
+@_jit
+def ring_arrays(coords, ring_idx, n_rings):
+    """What RingSet.from_coords derives, in one pass: consecutive repeated vertices and a
+    closing vertex are dropped, clockwise rings reversed; then the topology (nxt, prv), edge
+    directions and lengths, edge and ring bounding boxes and the convex vertices."""
+    n = len(coords)
+    keep = np.zeros(n, dtype=np.bool_)
+    start = 0
+    while start < n:
+        end = start
+        while end < n and ring_idx[end] == ring_idx[start]:
+            end += 1
+        first = start
+        last = start
+        keep[start] = True
+        for k in range(start + 1, end):
+            if coords[k, 0] != coords[last, 0] or coords[k, 1] != coords[last, 1]:
+                keep[k] = True
+                last = k
+        # a last vertex that repeats the first (after the repeats were dropped)
+        if last != first and coords[last, 0] == coords[first, 0] and \
+                coords[last, 1] == coords[first, 1]:
+            keep[last] = False
+        start = end
+    m = 0
+    for k in range(n):
+        if keep[k]:
+            m += 1
+    verts = np.empty((m, 2))
+    owner = np.empty(m, dtype=np.int64)
+    q = 0
+    for k in range(n):
+        if keep[k]:
+            verts[q, 0] = coords[k, 0]
+            verts[q, 1] = coords[k, 1]
+            owner[q] = ring_idx[k]
+            q += 1
+    nxt = np.empty(m, dtype=np.int64)
+    prv = np.empty(m, dtype=np.int64)
+    pbox = np.zeros((n_rings, 4))
+    start = 0
+    while start < m:
+        end = start
+        while end < m and owner[end] == owner[start]:
+            end += 1
+        area = 0.0
+        for k in range(start, end):
+            j = k + 1 if k + 1 < end else start
+            area += verts[k, 0] * verts[j, 1] - verts[j, 0] * verts[k, 1]
+        if area < 0.0:  # clockwise: reverse in place
+            lo = start
+            hi = end - 1
+            while lo < hi:
+                for c in range(2):
+                    tmp = verts[lo, c]
+                    verts[lo, c] = verts[hi, c]
+                    verts[hi, c] = tmp
+                lo += 1
+                hi -= 1
+        r = owner[start]
+        pbox[r, 0] = np.inf
+        pbox[r, 1] = np.inf
+        pbox[r, 2] = -np.inf
+        pbox[r, 3] = -np.inf
+        for k in range(start, end):
+            nxt[k] = k + 1 if k + 1 < end else start
+            prv[k] = k - 1 if k > start else end - 1
+            pbox[r, 0] = min(pbox[r, 0], verts[k, 0])
+            pbox[r, 1] = min(pbox[r, 1], verts[k, 1])
+            pbox[r, 2] = max(pbox[r, 2], verts[k, 0])
+            pbox[r, 3] = max(pbox[r, 3], verts[k, 1])
+        start = end
+    eo = np.empty((m, 2))
+    ei = np.empty((m, 2))
+    elen = np.empty(m)
+    ebox = np.empty((m, 4))
+    convex = np.empty(m, dtype=np.bool_)
+    for k in range(m):
+        j = nxt[k]
+        p = prv[k]
+        dx = verts[j, 0] - verts[k, 0]
+        dy = verts[j, 1] - verts[k, 1]
+        ln = math.hypot(dx, dy)
+        elen[k] = ln
+        eo[k, 0] = dx / ln
+        eo[k, 1] = dy / ln
+        px = verts[p, 0] - verts[k, 0]
+        py = verts[p, 1] - verts[k, 1]
+        lp = math.hypot(px, py)
+        ei[k, 0] = px / lp
+        ei[k, 1] = py / lp
+        ebox[k, 0] = min(verts[k, 0], verts[j, 0]) - TOL_M
+        ebox[k, 1] = min(verts[k, 1], verts[j, 1]) - TOL_M
+        ebox[k, 2] = max(verts[k, 0], verts[j, 0]) + TOL_M
+        ebox[k, 3] = max(verts[k, 1], verts[j, 1]) + TOL_M
+        convex[k] = eo[k, 0] * ei[k, 1] - eo[k, 1] * ei[k, 0] > TOL_SIN
+    return verts, owner, nxt, prv, eo, ei, elen, ebox, pbox, convex

@@ -114,6 +114,14 @@ class RingSet:
         ring_idx = np.asarray(ring_idx, dtype=np.int64)
         if n_rings is None:
             n_rings = int(ring_idx.max()) + 1 if len(ring_idx) else 0
+        if _kernels.AVAILABLE and USE_JIT and len(coords):
+            verts, owner, nxt, prv, eo, ei, elen, ebox, pbox, convex = _kernels.ring_arrays(
+                np.ascontiguousarray(coords), ring_idx, n_rings)
+            rs = cls(verts=verts, nxt=nxt, prv=prv, owner=owner, n_rings=n_rings, convex=convex,
+                     eo=eo, ei=ei, elen=elen, ebox=ebox, pbox=pbox)
+            if polygons is not None:
+                rs._cache["polygons"] = polygons
+            return rs
         if len(coords):
             same = np.concatenate(([False], (coords[1:, 0] == coords[:-1, 0])
                                    & (coords[1:, 1] == coords[:-1, 1])
@@ -616,8 +624,13 @@ def _length(p: np.ndarray) -> float:
     return float(np.hypot(d[:, 0], d[:, 1]).sum())
 
 
-#: Groups of at most this many touching/overlapping sections are not merged (see _blob).
+#: Groups of at most this many touching/overlapping sections are not merged (see
+#: PlaneWorld._graph); with the compiled kernels no group is (their cost per edge is small).
 _SMALL_GROUP = 8
+
+
+def _small_group_limit() -> float:
+    return np.inf if _kernels.AVAILABLE and USE_JIT else _SMALL_GROUP
 
 
 class Pruned(Exception):
@@ -712,7 +725,7 @@ class PlaneWorld:
                     ok &= ~_kernels.shared_vertices(*atoms.kernel_args(), self.labels, TOL_M)
                 else:
                     polys = atoms.polygons
-                    for group in np.nonzero((sizes > 1) & (sizes <= _SMALL_GROUP))[0]:
+                    for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
                         idx = np.nonzero(self.labels == group)[0]
                         vs = np.nonzero(np.isin(atoms.owner, idx))[0]
                         near = shapely.dwithin(shapely.points(atoms.verts[vs])[:, None],
@@ -738,23 +751,25 @@ class PlaneWorld:
         Touching rule: a small group keeps its sections as they are. A shortest path never bends
         at the notches where overlapping sections cross (they are concave), so no union is
         needed; only the vertices inside or on another section of the group are no nodes (which
-        also keeps every node off other obstacles' boundaries, as the visibility test needs). A
-        large group (a city block of row houses) is merged into one outline, which has far fewer
-        vertices.
+        also keeps every node off other obstacles' boundaries, as the visibility test needs). The
+        numpy code merges a large group (a city block of row houses) into one outline, which has
+        far fewer edges to test; the compiled kernels keep every group as it is. Both give the
+        same nodes: the union's convex vertices are exactly those.
         """
         g = self._graphs.get(members)
         if g is None:
             if self.extension == "touching":
                 sizes = self._group_sizes
                 order = sorted(members)
-                small = [m for m in order if sizes[m] <= _SMALL_GROUP]
+                limit = _small_group_limit()
+                small = [m for m in order if sizes[m] <= limit]
                 parts, masks = [], []
                 if small:
                     keep = np.isin(self.labels, small)
                     parts.append(self.atoms.subset(np.nonzero(keep)[0]))
                     masks.append(self._small_group_nodes()[keep[self.atoms.owner]])
                 for m in order:
-                    if sizes[m] > _SMALL_GROUP:
+                    if sizes[m] > limit:
                         parts.append(self._merged(m))
                         masks.append(parts[-1].convex)
                 rs = RingSet.concat(parts)

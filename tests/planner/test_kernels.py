@@ -124,3 +124,30 @@ def test_whole_plans_agree(kind, monkeypatch):
     reference = plan(scenario, config)
     assert compiled.length_m == pytest.approx(reference.length_m, rel=1e-9)
     assert np.allclose(compiled.waypoints, reference.waypoints, atol=1e-6)
+
+
+def test_ring_arrays_agree(monkeypatch):
+    """RingSet.from_coords: repeated and closing vertices dropped, clockwise rings reversed,
+    the derived arrays bit for bit the same."""
+    rng = np.random.default_rng(3)
+    coords, idx = [], []
+    for r in range(30):
+        k = int(rng.integers(3, 9))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+        ring = np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(1, 20) + rng.uniform(
+            -50, 50, 2)
+        if r % 3 == 0:
+            ring = ring[::-1]  # clockwise
+        if r % 4 == 0:
+            ring = np.concatenate([ring, ring[:1]])  # closed
+        if r % 5 == 0:
+            ring = np.concatenate([ring[:2], ring[1:]])  # a repeated vertex
+        coords.append(ring)
+        idx.append(np.full(len(ring), r))
+    coords, idx = np.concatenate(coords), np.concatenate(idx)
+    compiled = RingSet.from_coords(coords, idx, n_rings=31)  # ring 30 has no vertices
+    monkeypatch.setattr(vis, "USE_JIT", False)
+    reference = RingSet.from_coords(coords, idx, n_rings=31)
+    for name in ("verts", "nxt", "prv", "owner", "convex", "eo", "ei", "elen", "ebox", "pbox"):
+        assert np.array_equal(getattr(compiled, name), getattr(reference, name)), name
+    assert compiled.n_rings == reference.n_rings
