@@ -198,50 +198,6 @@ def _tangent(verts, nxt, prv, v, ox, oy):
 
 
 @_jit
-def all_pairs_graph(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                    nodes):
-    """The reduced visibility graph among ``nodes`` (vertex indices) and its all-pairs shortest
-    paths (Floyd-Warshall): (dist (k, k), pred (k, k)) with pred[i, j] the node before j on the
-    path from i (-9999 where there is none), as scipy's floyd_warshall gives them."""
-    k = len(nodes)
-    dist = np.full((k, k), np.inf)
-    pred = np.full((k, k), -9999, dtype=np.int64)
-    every = np.full(1, -1, dtype=np.int64)
-    none = np.zeros(0, dtype=np.bool_)
-    for i in range(k):
-        dist[i, i] = 0.0
-    for i in range(k):
-        vi = nodes[i]
-        xi = verts[vi, 0]
-        yi = verts[vi, 1]
-        for j in range(i + 1, k):
-            vj = nodes[j]
-            xj = verts[vj, 0]
-            yj = verts[vj, 1]
-            if not (_tangent(verts, nxt, prv, vi, xj, yj) and _tangent(verts, nxt, prv, vj, xi, yi)):
-                continue
-            if _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                            xi, yi, xj, yj, vi, vj, every, none):
-                continue
-            w = math.hypot(xj - xi, yj - yi) + 1e-12
-            dist[i, j] = w
-            dist[j, i] = w
-            pred[i, j] = i
-            pred[j, i] = j
-    for m in range(k):
-        for i in range(k):
-            dim = dist[i, m]
-            if dim == np.inf or i == m:
-                continue
-            for j in range(k):
-                nd = dim + dist[m, j]
-                if nd < dist[i, j]:
-                    dist[i, j] = nd
-                    pred[i, j] = pred[m, j]
-    return dist, pred
-
-
-@_jit
 def _point_segment_distance(px, py, x0, y0, x1, y1):
     ex = x1 - x0
     ey = y1 - y0
@@ -340,19 +296,32 @@ def touch_components(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart,
 
 
 @_jit
-def dense_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
-               dist, pred, sx, sy, tx, ty):
-    """Shortest path s -> t through a graph with all-pairs distances (see all_pairs_graph):
-    the nodes s and t see with a tangent edge join it. Returns the node positions along the
-    path, [-2] when s sees t directly, or [-1] when there is no path."""
+def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
+                  sx, sy, tx, ty):
+    """Shortest path s -> t in the reduced visibility graph among ``nodes`` (vertex indices),
+    by A* with the straight distance to t as heuristic. Edges are found when their first node
+    is expanded, so only the part of the graph the search reaches is tested. An edge joins two
+    points that see each other and is tangent to the obstacle at each node end.
+
+    Returns the node positions along the path, [-2] when s sees t directly, or [-1] when there
+    is no path."""
     every = np.full(1, -1, dtype=np.int64)
     none = np.zeros(0, dtype=np.bool_)
     if not _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
                         sx, sy, tx, ty, -1, -1, every, none):
         return np.full(1, -2, dtype=np.int64)
     k = len(nodes)
-    ds = np.full(k, np.inf)
-    dt = np.full(k, np.inf)
+    # positions 0..k-1 are the nodes, k is the target; the start is expanded first, by hand
+    g = np.full(k + 1, np.inf)
+    f = np.full(k + 1, np.inf)
+    pred = np.full(k + 1, -1, dtype=np.int64)
+    done = np.zeros(k + 1, dtype=np.bool_)
+    h = np.empty(k + 1)
+    to_t = np.zeros(k, dtype=np.int8)  # 0 unknown, 1 sees t with a tangent, 2 does not
+    for q in range(k):
+        v = nodes[q]
+        h[q] = math.hypot(verts[v, 0] - tx, verts[v, 1] - ty)
+    h[k] = 0.0
     for q in range(k):
         v = nodes[q]
         x = verts[v, 0]
@@ -360,36 +329,57 @@ def dense_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend,
         if _tangent(verts, nxt, prv, v, sx, sy) and not _one_segment(
                 verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
                 sx, sy, x, y, -1, v, every, none):
-            ds[q] = math.hypot(x - sx, y - sy)
-        if _tangent(verts, nxt, prv, v, tx, ty) and not _one_segment(
-                verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                tx, ty, x, y, -1, v, every, none):
-            dt[q] = math.hypot(x - tx, y - ty)
-    best = np.inf
-    bi = -1
-    bj = -1
-    for i in range(k):
-        if ds[i] == np.inf:
-            continue
-        for j in range(k):
-            if dt[j] == np.inf:
+            g[q] = math.hypot(x - sx, y - sy)
+            f[q] = g[q] + h[q]
+    while True:
+        u = -1
+        best = np.inf
+        for q in range(k + 1):
+            if not done[q] and f[q] < best:
+                best = f[q]
+                u = q
+        if u < 0:
+            return np.full(1, -1, dtype=np.int64)
+        if u == k:
+            break
+        done[u] = True
+        vu = nodes[u]
+        xu = verts[vu, 0]
+        yu = verts[vu, 1]
+        for q in range(k):
+            if done[q] or q == u:
                 continue
-            tot = ds[i] + dist[i, j] + dt[j]
-            if tot < best:
-                best = tot
-                bi = i
-                bj = j
-    if bi < 0:
-        return np.full(1, -1, dtype=np.int64)
+            vq = nodes[q]
+            xq = verts[vq, 0]
+            yq = verts[vq, 1]
+            w = math.hypot(xq - xu, yq - yu)
+            if g[u] + w >= g[q]:
+                continue
+            if not (_tangent(verts, nxt, prv, vu, xq, yq) and _tangent(verts, nxt, prv, vq, xu, yu)):
+                continue
+            if _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                            xu, yu, xq, yq, vu, vq, every, none):
+                continue
+            g[q] = g[u] + w
+            f[q] = g[q] + h[q]
+            pred[q] = u
+        if not done[k] and g[u] + h[u] < g[k]:
+            if to_t[u] == 0:
+                sees = _tangent(verts, nxt, prv, vu, tx, ty) and not _one_segment(
+                    verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                    tx, ty, xu, yu, -1, vu, every, none)
+                to_t[u] = 1 if sees else 2
+            if to_t[u] == 1:
+                g[k] = g[u] + h[u]
+                f[k] = g[k]
+                pred[k] = u
     chain = np.empty(k, dtype=np.int64)
     n = 0
-    c = bj
-    chain[n] = c
-    n += 1
-    while c != bi:
-        c = pred[bi, c]
+    c = pred[k]
+    while c >= 0:
         chain[n] = c
         n += 1
+        c = pred[c]
     return chain[:n][::-1].copy()
 
 

@@ -448,6 +448,9 @@ def _tangent_at(rs: RingSet, v: np.ndarray, other: np.ndarray) -> np.ndarray:
 #: Graphs with at most this many nodes get all-pairs shortest paths when built, so that each
 #: query is one numpy minimum; larger ones run Dijkstra per query.
 _ALL_PAIRS_MAX_NODES = 120
+#: Graphs with at most this many nodes are searched by the compiled A* (when numba is there);
+#: larger ones get their edges from the STRtree-backed test first.
+_LAZY_MAX_NODES = 400
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -459,14 +462,15 @@ class _Graph:
     matrix: csr_matrix | None  # the edges, when there are no all-pairs distances
     dist: np.ndarray | None  # all-pairs distances (k, k), or None
     pred: np.ndarray | None
+    lazy: bool = False  # no edges yet: the compiled search finds them (planner._kernels)
 
 
 def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
     nodes = np.nonzero(node_mask)[0]
     k = len(nodes)
-    if _kernels.AVAILABLE and USE_JIT and 0 < k <= _ALL_PAIRS_MAX_NODES:
-        dist, pred = _kernels.all_pairs_graph(*rs.kernel_args(), nodes.astype(np.int64))
-        return _Graph(rings=rs, nodes=nodes, matrix=None, dist=dist, pred=pred)
+    if _kernels.AVAILABLE and USE_JIT and k <= _LAZY_MAX_NODES:
+        # the compiled A* finds the edges it needs while it searches (see _graph_path)
+        return _Graph(rings=rs, nodes=nodes, matrix=None, dist=None, pred=None, lazy=True)
     if k >= 2:
         i, j = np.triu_indices(k, 1)
         vi, vj = nodes[i], nodes[j]
@@ -492,9 +496,9 @@ def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
 def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray) -> np.ndarray | None:
     """Shortest path s -> t in graph ``g`` plus the edges of s and t; None if none exists."""
     rs = g.rings
-    if g.dist is not None and _kernels.AVAILABLE and USE_JIT:
-        chain = _kernels.dense_path(*rs.kernel_args(), g.nodes.astype(np.int64), g.dist, g.pred, float(s[0]),
-                                    float(s[1]), float(t[0]), float(t[1]))
+    if g.lazy:
+        chain = _kernels.shortest_path(*rs.kernel_args(), g.nodes.astype(np.int64), float(s[0]),
+                                       float(s[1]), float(t[0]), float(t[1]))
         if chain[0] == -2:
             return np.stack([s, t])
         if chain[0] == -1:
