@@ -505,3 +505,94 @@ def ring_arrays(coords, ring_idx, n_rings):
         ebox[k, 3] = max(verts[k, 1], verts[j, 1]) + TOL_M
         convex[k] = eo[k, 0] * ei[k, 1] - eo[k, 1] * ei[k, 0] > TOL_SIN
     return verts, owner, nxt, prv, eo, ei, elen, ebox, pbox, convex
+
+
+@_jit
+def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
+    """Cross-sections of prisms with the plane z = o[2] + g . (xy - o[:2]) (see
+    planner.sections): footprints wholly in [base, top] as they are, convex ones clipped to the
+    strip where the plane's height is in [base, top]; both mapped to plane coordinates by m.
+
+    Returns (coords (n, 2), ring number of each vertex, source prism of each ring, the prisms
+    partly cut whose footprint is not convex: left to shapely). Rings come in the order of the
+    numpy code: whole footprints, then the clipped ones by vertex count, then prism index."""
+    n = len(base)
+    ox = o[0]
+    oy = o[1]
+    gn = math.hypot(g[0], g[1])
+    full = np.zeros(n, dtype=np.bool_)
+    part = np.zeros(n, dtype=np.bool_)
+    total = 0
+    for i in range(n):
+        zmin = np.inf
+        zmax = -np.inf
+        for k in range(offsets[i], offsets[i + 1]):
+            z = o[2] + (verts[k, 0] - ox) * g[0] + (verts[k, 1] - oy) * g[1]
+            zmin = min(zmin, z)
+            zmax = max(zmax, z)
+        if zmax > base[i] and zmin < top[i]:
+            if zmin >= base[i] and zmax <= top[i]:
+                full[i] = True
+            else:
+                part[i] = True
+            total += 3 * (offsets[i + 1] - offsets[i])
+    coords = np.empty((total, 2))
+    ring = np.empty(total, dtype=np.int64)
+    src = np.empty(n, dtype=np.int64)
+    nv = 0
+    nr = 0
+    for i in range(n):
+        if full[i]:
+            for k in range(offsets[i], offsets[i + 1]):
+                x = verts[k, 0] - ox
+                y = verts[k, 1] - oy
+                coords[nv, 0] = x * m[0, 0] + y * m[1, 0]
+                coords[nv, 1] = x * m[0, 1] + y * m[1, 1]
+                ring[nv] = nr
+                nv += 1
+            src[nr] = i
+            nr += 1
+    counts = offsets[1:] - offsets[:-1]
+    cand = np.nonzero(part & convex)[0]
+    cand = cand[np.argsort(counts[cand], kind="mergesort")]
+    qr = np.empty((counts.max() if n else 0, 2))
+    out = np.empty((3 * (counts.max() if n else 0), 2))
+    for i in cand:
+        lo = (base[i] - o[2]) / gn
+        hi = (top[i] - o[2]) / gn
+        kk = counts[i]
+        for a in range(kk):
+            x = verts[offsets[i] + a, 0] - ox
+            y = verts[offsets[i] + a, 1] - oy
+            qr[a, 0] = x * rot[0, 0] + y * rot[1, 0]
+            qr[a, 1] = x * rot[0, 1] + y * rot[1, 1]
+        c = 0
+        for a in range(kk):
+            b = a + 1 if a + 1 < kk else 0
+            y0 = qr[a, 1]
+            y1 = qr[b, 1]
+            if lo <= y0 <= hi:
+                out[c, 0] = qr[a, 0]
+                out[c, 1] = y0
+                c += 1
+            dy = y1 - y0
+            t_lo = (lo - y0) / dy if (y0 - lo) * (y1 - lo) < 0 else np.inf
+            t_hi = (hi - y0) / dy if (y0 - hi) * (y1 - hi) < 0 else np.inf
+            for t in (min(t_lo, t_hi), max(t_lo, t_hi)):
+                if t != np.inf:
+                    out[c, 0] = qr[a, 0] + t * (qr[b, 0] - qr[a, 0])
+                    out[c, 1] = y0 + t * dy
+                    c += 1
+        if c < 3:
+            continue
+        for a in range(c):
+            # back to ground axes, then into the plane
+            x = out[a, 0] * rot[0, 0] + out[a, 1] * rot[0, 1]
+            y = out[a, 0] * rot[1, 0] + out[a, 1] * rot[1, 1]
+            coords[nv, 0] = x * m[0, 0] + y * m[1, 0]
+            coords[nv, 1] = x * m[0, 1] + y * m[1, 1]
+            ring[nv] = nr
+            nv += 1
+        src[nr] = i
+        nr += 1
+    return coords[:nv], ring[:nv], src[:nr], np.nonzero(part & ~convex)[0]

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from . import _kernels, visibility
 from .frames import PlaneFrame
 from .scenario import Obstacle, counter_clockwise
 from .visibility import RingSet, ring_areas
@@ -232,55 +233,58 @@ def _oblique_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect) -> None:
     o = frame.origin
     oxy = o[:2]
     g = -nrm[:2] / nrm[2]  # the plane's height over the ground: z = o_z + g . (xy - o_xy)
-    zv = o[2] + (prisms.verts - oxy) @ g
-    starts = prisms.offsets[:-1]
-    zmin = np.minimum.reduceat(zv, starts)
-    zmax = np.maximum.reduceat(zv, starts)
-    hit = (zmax > prisms.base) & (zmin < prisms.top)
-    full = hit & (zmin >= prisms.base) & (zmax <= prisms.top)
-    partial = hit & ~full
     m = _ground_to_plane_matrix(frame, g)
+    gn = float(np.hypot(g[0], g[1]))
+    gh = g / gn if gn > 0.0 else np.array([1.0, 0.0])
+    rot = np.array([[-gh[1], gh[0]], [gh[0], gh[1]]])  # columns: q (level line), r (slope)
 
     def to_plane(c: np.ndarray) -> np.ndarray:
         return (c - oxy) @ m
 
-    idx_full = np.nonzero(full)[0]
-    if len(idx_full):
-        counts = prisms.offsets[idx_full + 1] - prisms.offsets[idx_full]
-        first = np.repeat(prisms.offsets[idx_full] - np.r_[0, np.cumsum(counts)[:-1]], counts)
-        vidx = first + np.arange(counts.sum())
-        out.add(to_plane(prisms.verts[vidx]), np.repeat(np.arange(len(idx_full)), counts),
-                idx_full)
-    idx_part = np.nonzero(partial)[0]
-    if len(idx_part):
-        gn = float(np.hypot(g[0], g[1]))
-        gh = g / gn
-        rot = np.array([[-gh[1], gh[0]], [gh[0], gh[1]]])  # columns: q (level line), r (slope)
-        lo = (prisms.base[idx_part] - o[2]) / gn
-        hi = (prisms.top[idx_part] - o[2]) / gn
-        conv = prisms.convex[idx_part]
-        nverts = prisms.offsets[idx_part + 1] - prisms.offsets[idx_part]
+    if _kernels.AVAILABLE and visibility.USE_JIT:
+        coords, ring_idx, src, idx_nonconvex = _kernels.oblique_sections(
+            prisms.verts, prisms.offsets, prisms.base, prisms.top, prisms.convex, o, g, m, rot)
+        out.add(coords, ring_idx, src)
+    else:
+        zv = o[2] + (prisms.verts - oxy) @ g
+        starts = prisms.offsets[:-1]
+        zmin = np.minimum.reduceat(zv, starts)
+        zmax = np.maximum.reduceat(zv, starts)
+        hit = (zmax > prisms.base) & (zmin < prisms.top)
+        full = hit & (zmin >= prisms.base) & (zmax <= prisms.top)
+        partial = hit & ~full
+        idx_full = np.nonzero(full)[0]
+        if len(idx_full):
+            counts = prisms.offsets[idx_full + 1] - prisms.offsets[idx_full]
+            first = np.repeat(prisms.offsets[idx_full] - np.r_[0, np.cumsum(counts)[:-1]], counts)
+            vidx = first + np.arange(counts.sum())
+            out.add(to_plane(prisms.verts[vidx]), np.repeat(np.arange(len(idx_full)), counts),
+                    idx_full)
+        idx_conv = np.nonzero(partial & prisms.convex)[0]
+        nverts = prisms.offsets[idx_conv + 1] - prisms.offsets[idx_conv]
         # convex footprints, grouped by vertex count, clipped in numpy
-        for k in np.unique(nverts[conv]):
-            sel = np.nonzero(conv & (nverts == k))[0]
-            ii = idx_part[sel]
+        for k in np.unique(nverts):
+            ii = idx_conv[nverts == k]
             rows = prisms.verts[prisms.offsets[ii][:, None] + np.arange(k)]  # (n, k, 2) ground
             qr = (rows - oxy) @ rot
-            cand, mask = _clip_convex_strip(qr, lo[sel], hi[sel])
+            cand, mask = _clip_convex_strip(qr, (prisms.base[ii] - o[2]) / gn,
+                                            (prisms.top[ii] - o[2]) / gn)
             coords, ring_idx, keep = _rows_to_rings(cand, mask)
             out.add(to_plane(coords @ rot.T + oxy), ring_idx, ii[keep])
-        sel = np.nonzero(~conv)[0]
-        if len(sel):
-            ii = idx_part[sel]
-            qr_polys = shapely.transform(prisms.polygons[ii], lambda c: (c - oxy) @ rot)
-            big = 1e7
-            boxes = shapely.box(-big, lo[sel], big, hi[sel])
-            clipped = shapely.intersection(qr_polys, boxes)
-            parts, pidx = shapely.get_parts(clipped, return_index=True)
-            is_poly = shapely.get_type_id(parts) == 3
-            parts, pidx = parts[is_poly], pidx[is_poly]
-            coords, ring_idx = _polygon_coords(parts)
-            out.add(to_plane(coords @ rot.T + oxy), ring_idx, ii[pidx])
+        idx_nonconvex = np.nonzero(partial & ~prisms.convex)[0]
+    if len(idx_nonconvex):
+        ii = idx_nonconvex
+        lo = (prisms.base[ii] - o[2]) / gn
+        hi = (prisms.top[ii] - o[2]) / gn
+        qr_polys = shapely.transform(prisms.polygons[ii], lambda c: (c - oxy) @ rot)
+        big = 1e7
+        boxes = shapely.box(-big, lo, big, hi)
+        clipped = shapely.intersection(qr_polys, boxes)
+        parts, pidx = shapely.get_parts(clipped, return_index=True)
+        is_poly = shapely.get_type_id(parts) == 3
+        parts, pidx = parts[is_poly], pidx[is_poly]
+        coords, ring_idx = _polygon_coords(parts)
+        out.add(to_plane(coords @ rot.T + oxy), ring_idx, ii[pidx])
 
 
 def _vertical_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect) -> None:

@@ -151,3 +151,23 @@ def test_ring_arrays_agree(monkeypatch):
     for name in ("verts", "nxt", "prv", "owner", "convex", "eo", "ei", "elen", "ebox", "pbox"):
         assert np.array_equal(getattr(compiled, name), getattr(reference, name)), name
     assert compiled.n_rings == reference.n_rings
+
+
+@pytest.mark.parametrize("kind", ["paper", "rotated", "convex", "city"])
+def test_cross_sections_agree(kind, monkeypatch):
+    """The compiled strip clip gives the numpy code's sections, ring for ring."""
+    from planner.frames import base_plane, rotate3d
+    from planner.sections import cross_sections, inflate
+
+    scenario = random_scenario(80, seed=5, kind=kind)
+    prisms = inflate(scenario.obstacles, scenario.clearance)
+    frames = [rotate3d(base_plane(scenario.start, scenario.target), a)
+              for a in (0, 10, 30, 45, 60, 120, 135, 150, 170)]
+    compiled = [cross_sections(prisms, f) for f in frames]
+    monkeypatch.setattr(vis, "USE_JIT", False)
+    for f, got in zip(frames, compiled):
+        want = cross_sections(prisms, f)
+        assert np.array_equal(got.source, want.source)
+        assert np.array_equal(got.rings.owner, want.rings.owner)
+        assert np.allclose(got.rings.verts, want.rings.verts, atol=1e-9, rtol=0)
+        assert len(got) > 0
