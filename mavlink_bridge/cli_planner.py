@@ -63,7 +63,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     kw = {"planner": args.planner, "extension": args.extension}
     if args.angles is not None:
         kw["angles_deg"] = args.angles
-    result = planner.plan(scenario, PlannerConfig(**kw))
+    config = PlannerConfig(**kw)
+    warm_s = planner.warm_up()
+    if warm_s > 2.0:
+        print(f"compiled the planner's kernels in {warm_s:.1f} s (the first run on this machine; "
+              f"later runs load them)", file=sys.stderr)
+    result = planner.plan(scenario, config)
     png = None
     if plot is not None:
         from .plot import render_png

@@ -7,7 +7,7 @@
 ([[0.0, 0.0, 20.0], [100.0, 0.0, 20.0]], 100.0)
 """
 
-from .api import plan
+from .api import plan, warm_up
 from .config import PAPER_ANGLES_DEG, PLANNERS, PlannerConfig
 from .errors import NoPathError, PlanningError, ScenarioError, VerificationError
 from .io import load_plan, load_scenario, save_plan, save_scenario
@@ -33,4 +33,5 @@ __all__ = [
     "save_plan",
     "save_scenario",
     "scenario_from_geojson",
+    "warm_up",
 ]

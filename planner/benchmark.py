@@ -3,7 +3,8 @@
 Table 2 of the paper: random scenarios of 50, 75, ..., 200 obstacles, ten of each, planned with the
 2D and the 3D algorithm; min, max and average seconds (Matlab on a 2.4 GHz Core 2 Duo). Here each
 scenario is :func:`planner.generate.random_scenario` (kind "paper" by default) and each time is the
-wall time of one :func:`planner.plan` call (inflation, planning and the independent verification).
+wall time of one :func:`planner.plan` call (inflation, planning and the independent verification),
+after :func:`planner.warm_up` has compiled or loaded the compiled kernels.
 
 Pure computation apart from :func:`city`, which runs each planner in a child process so that its
 peak memory (the child's maximum resident set) is measured alone.
@@ -21,7 +22,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .api import plan
+from .api import plan, warm_up
 from .config import PlannerConfig
 from .errors import PlanningError
 from .generate import random_scenario
@@ -66,6 +67,7 @@ def table2(*, sizes: Sequence[int] = (50, 75, 100, 125, 150, 175, 200), runs: in
            planners: Sequence[str] = ("blovl2d", "blovl3d")) -> dict:
     """Run the Table 2 protocol. Returns per size and planner the time and length summaries and
     the failures (NoPathError messages), plus the paper's figures."""
+    warm_s = warm_up()
     rows = []
     for n in sizes:
         row: dict = {"obstacles": n, "paper": PAPER_TABLE2.get(n)}
@@ -86,7 +88,7 @@ def table2(*, sizes: Sequence[int] = (50, 75, 100, 125, 150, 175, 200), runs: in
                          "waypoints": _summary(waypoints), "failures": failures}
         rows.append(row)
     return {"protocol": f"{runs} random '{kind}' scenarios per size, seeds {seed}..{seed + runs - 1}",
-            "rows": rows}
+            "warm_up_s": warm_s, "rows": rows}
 
 
 def _f(d: dict, key: str, fmt: str = "{:.3f}") -> str:
@@ -115,6 +117,9 @@ def format_table2(result: dict) -> str:
             f"{_f(d2.get('length_m', {}), 'mean', '{:.1f}'):>7} "
             f"{_f(d3.get('length_m', {}), 'mean', '{:.1f}'):>7} | {fails}")
     lines.append("paper: Matlab, Intel Core 2 Duo 2.4 GHz, 2 GB (min/max in its Table 2)")
+    if "warm_up_s" in result:
+        lines.append(f"before timing: {result['warm_up_s']:.2f} s to compile or load the "
+                     f"compiled kernels (planner.warm_up)")
     return "\n".join(lines)
 
 
@@ -122,12 +127,13 @@ _CHILD = r"""
 import json, resource, sys, time
 import planner
 s = planner.load_scenario(sys.argv[1])
+warm = planner.warm_up()
 t0 = time.perf_counter()
 p = planner.plan(s, planner.PlannerConfig(planner=sys.argv[2]))
 dt = time.perf_counter() - t0
 print(json.dumps({"time_s": dt, "length_m": p.length_m, "waypoints": len(p.waypoints),
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-                  "obstacles": len(s.obstacles)}))
+                  "obstacles": len(s.obstacles), "warm_up_s": warm}))
 """
 
 
@@ -152,6 +158,7 @@ def city(path: str | os.PathLike, *, planners: Sequence[str] = ("blovl2d", "blov
             "length_m": ok[0]["length_m"] if ok else None,
             "waypoints": ok[0]["waypoints"] if ok else None,
             "obstacles": ok[0]["obstacles"] if ok else None,
+            "warm_up_s": _summary([r["warm_up_s"] for r in ok]),
             "errors": [r["error"] for r in runs if "error" in r],
         }
     return out
@@ -169,5 +176,6 @@ def format_city(result: dict) -> str:
                      f"{peak:>7} | {length:>8} | {r['waypoints']}"
                      + (f"  errors: {r['errors']}" if r["errors"] else ""))
     lines.append("peak MB: the planning process's maximum resident set (Python, numpy, shapely, "
-                 "the scenario and the planner)")
+                 "numba, the scenario and the planner); each run in a fresh process, timed after "
+                 "planner.warm_up (compiled kernels loaded)")
     return "\n".join(lines)
