@@ -1,13 +1,23 @@
-"""Compiled (numba) versions of the hottest 2D kernels of :mod:`planner.visibility`.
+"""Compiled (numba) versions of the hottest 2D code of :mod:`planner.visibility` and
+:mod:`planner.sections`.
 
 A plan calls the visibility test a few thousand times on small inputs; in numpy each call costs
 tens of array operations, so the time goes to their overhead. These loops do the same tests, with
-the same tolerances and in the same order of cases, as the numpy code they replace, which stays
-in :mod:`planner.visibility` as the reference (the tests compare the two) and as the fallback when
-numba is missing or ``BLOVL_NO_JIT=1`` is set.
+the same tolerances and in the same order of cases, as the numpy code they replace:
 
-Compiled code is cached on disk (``cache=True``): the first run on a machine compiles for a few
-seconds, later runs load it.
+- ``blocked`` / ``entered``: whether segments enter an obstacle (visibility) and which obstacles
+  the base line enters (Core's O_BL);
+- ``shortest_path``: A* in the reduced visibility graph, testing only the edges it reaches;
+- ``touch_components`` / ``shared_vertices``: groups of touching obstacles, and the vertices that
+  lie on another obstacle of their group (no nodes);
+- ``ring_arrays``: what :meth:`planner.visibility.RingSet.from_coords` derives;
+- ``oblique_sections``: the cross-sections of prisms with convex footprints.
+
+The numpy code stays as the reference (the tests compare the two) and as the fallback when numba
+is missing or ``BLOVL_NO_JIT=1`` is set (``AVAILABLE`` is then False).
+
+Compiled code is cached on disk (``cache=True``): the first run on a machine compiles for about
+10 s, later runs load it; :func:`planner.warm_up` does either before a plan is timed.
 """
 
 from __future__ import annotations
