@@ -66,7 +66,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     config = PlannerConfig(**kw)
     warm_s = planner.warm_up()
     if warm_s > 2.0:
-        print(f"compiled the planner's kernels in {warm_s:.1f} s (the first run on this machine; "
+        print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation; "
               f"later runs load them)", file=sys.stderr)
     result = planner.plan(scenario, config)
     png = None
