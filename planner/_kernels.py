@@ -47,15 +47,17 @@ def _jit(fn):
 
 @_jit
 def _enters(eo, ei, convex, v, dx, dy):
-    """Whether direction (dx, dy) from vertex v points strictly into its obstacle."""
+    """Whether the segment (dx, dy) from vertex v points strictly into its obstacle (by more
+    than TOL_SIN in angle and TOL_M at its far end)."""
     ln = math.hypot(dx, dy)
     if ln == 0.0:
         return False
+    thr = max(TOL_SIN, TOL_M / ln)
     s1 = (eo[v, 0] * dy - eo[v, 1] * dx) / ln
     s2 = (dx * ei[v, 1] - dy * ei[v, 0]) / ln
     if convex[v]:
-        return s1 > TOL_SIN and s2 > TOL_SIN
-    return s2 > TOL_SIN or s1 > TOL_SIN
+        return s1 > thr and s2 > thr
+    return s2 > thr or s1 > thr
 
 
 @_jit
@@ -313,6 +315,8 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
     is expanded, so only the part of the graph the search reaches is tested. An edge joins two
     points that see each other and is tangent to the obstacle at each node end.
 
+    Nodes within TOL_M of s or t are left out: they are s or t.
+
     Returns the node positions along the path, [-2] when s sees t directly, or [-1] when there
     is no path."""
     every = np.full(1, -1, dtype=np.int64)
@@ -336,6 +340,9 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
         v = nodes[q]
         x = verts[v, 0]
         y = verts[v, 1]
+        if math.hypot(x - sx, y - sy) <= TOL_M or math.hypot(x - tx, y - ty) <= TOL_M:
+            done[q] = True  # a node at s or t is s or t itself (no zero-length legs)
+            continue
         if _tangent(verts, nxt, prv, v, sx, sy) and not _one_segment(
                 verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
                 sx, sy, x, y, -1, v, every, none):

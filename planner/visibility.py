@@ -272,16 +272,21 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _enters(rs: RingSet, v: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Whether direction ``d`` from vertex ``v`` points strictly into its obstacle's interior."""
+    """Whether the segment ``d`` from vertex ``v`` points strictly into its obstacle's interior.
+
+    Strictly: by more than TOL_SIN in angle and with its far end more than TOL_M from the lines
+    of both edges at v, so that a segment that runs along an edge to within TOL_M (the distance
+    tolerance of the whole test) does not enter."""
     ln = np.hypot(d[:, 0], d[:, 1])
     ln = np.where(ln == 0.0, np.inf, ln)  # a zero-length segment enters nothing
+    thr = np.maximum(TOL_SIN, TOL_M / ln)
     eo = rs.eo[v]
     ei = rs.ei[v]
     s1 = _cross(eo, d) / ln  # sine of the angle from eo to d
     s2 = _cross(d, ei) / ln  # sine of the angle from d to ei
-    inside_convex = (s1 > TOL_SIN) & (s2 > TOL_SIN)
+    inside_convex = (s1 > thr) & (s2 > thr)
     # at a reflex vertex the exterior is the cone from ei to eo (less than 180 degrees)
-    inside_reflex = (s2 > TOL_SIN) | (s1 > TOL_SIN)
+    inside_reflex = (s2 > thr) | (s1 > thr)
     return np.where(rs.convex[v], inside_convex, inside_reflex)
 
 
@@ -506,11 +511,13 @@ def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray) -> np.ndarray | None:
         return np.concatenate([s[None], rs.verts[g.nodes[chain]], t[None]])
     k = len(g.nodes)
     pts = rs.verts[g.nodes]
-    # one batch: s -> t, s -> nodes, t -> nodes (each node end tangent to its obstacle)
-    si = np.nonzero(_tangent_at(rs, g.nodes, np.broadcast_to(s, pts.shape)))[0] if k else \
-        np.zeros(0, dtype=np.int64)
-    ti = np.nonzero(_tangent_at(rs, g.nodes, np.broadcast_to(t, pts.shape)))[0] if k else \
-        np.zeros(0, dtype=np.int64)
+    # one batch: s -> t, s -> nodes, t -> nodes (each node end tangent to its obstacle); a node
+    # within TOL_M of s or t is s or t itself (no zero-length legs)
+    apart = (np.hypot(*(pts - s).T) > TOL_M) & (np.hypot(*(pts - t).T) > TOL_M)
+    si = np.nonzero(apart & _tangent_at(rs, g.nodes, np.broadcast_to(s, pts.shape)))[0] if k \
+        else np.zeros(0, dtype=np.int64)
+    ti = np.nonzero(apart & _tangent_at(rs, g.nodes, np.broadcast_to(t, pts.shape)))[0] if k \
+        else np.zeros(0, dtype=np.int64)
     a = np.concatenate([s[None], np.broadcast_to(s, (len(si), 2)), np.broadcast_to(t, (len(ti), 2))])
     b = np.concatenate([t[None], pts[si], pts[ti]])
     ib = np.concatenate([[-1], g.nodes[si], g.nodes[ti]])

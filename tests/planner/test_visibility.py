@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner import NoPathError
+from planner import visibility as vis
 from planner.result import path_length
 from planner.visibility import PlaneWorld, RingSet, segments_blocked, shortest_path
 
@@ -148,3 +149,24 @@ def test_core_ignores_obstacles_off_the_base_line_and_blovl_repairs_that():
     assert w.o_bl((0, 0), (100, 0)).tolist() == [0]
     p = w.blovl(np.array([0.0, 0.0]), np.array([100.0, 0.0]))
     assert path_is_free(p, [wall, side])
+
+
+@pytest.mark.parametrize("corner, t", [((0.0, 0.0), (23.0, 23.0)), ((10.0, 0.0), (-10.0, 20.0)),
+                                       ((0.0, 10.0), (20.0, -10.0)), ((10.0, 10.0), (-13.0, -13.0))])
+@pytest.mark.parametrize("jit", [True, False], ids=["kernels", "numpy"])
+def test_start_at_an_obstacle_vertex_within_rounding(corner, t, jit, monkeypatch):
+    """BLOVL3D's waypoints are obstacle vertices, so the next plane's start lies on one up to
+    rounding, inside or outside. The base line runs through the square; Core and BLOVL must go
+    round it from there, without a zero-length first leg (which BLOVL would take for a loop)."""
+    monkeypatch.setattr(vis, "USE_JIT", jit)
+    polys = [sq(0, 0, 10, 10), sq(14, 14, 16, 16)]
+    rng = np.random.default_rng(int(sum(corner)))
+    t = np.array(t)
+    for _ in range(25):
+        s = np.array(corner) + rng.normal(0.0, 1e-9, 2)
+        w = PlaneWorld(polys)
+        core = w.core(s, t)
+        assert len(core) >= 3 and np.all(np.hypot(*np.diff(core, axis=0).T) > 1e-6), (s, core)
+        path = w.blovl(s, t)
+        assert np.all(np.hypot(*np.diff(path, axis=0).T) > 1e-6), (s, path)
+        assert path_is_free(path, polys)
