@@ -19,6 +19,7 @@ import planner
 from planner import PlannerConfig
 
 from .cli_args import number
+from .cli_planner import plan_scenario
 from .errors import BridgeInputError, LinkError, TransferRejected, UploadError
 from .files import (
     MissionFile,
@@ -164,7 +165,7 @@ def _load_source(args: argparse.Namespace) -> tuple[Any, Any, MissionFile | None
         return plan, scenario, None
     scenario = planner.load_scenario(path)
     config = PlannerConfig(planner=args.planner) if args.planner else PlannerConfig()
-    plan = planner.plan(scenario, config)
+    plan = plan_scenario(scenario, config)
     log.info("planned %s: %d waypoints, %.1f m", scenario.name, len(plan.waypoints),
              plan.length_m)
     return plan, scenario, None

@@ -56,6 +56,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.set_defaults(func=cmd_bench)
 
 
+def plan_scenario(scenario: planner.Scenario, config: PlannerConfig) -> planner.Plan:
+    """planner.plan, after loading the compiled kernels; the first run of an installation
+    compiles them, which takes long enough to say so."""
+    warm_s = planner.warm_up()
+    if warm_s > 2.0:
+        print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation; "
+              f"later runs load them)", file=sys.stderr)
+    return planner.plan(scenario, config)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     out = _writable(args.out, "--out") if args.out else None
     plot = _writable(args.plot, "--plot") if args.plot else None
@@ -63,12 +73,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     kw = {"planner": args.planner, "extension": args.extension}
     if args.angles is not None:
         kw["angles_deg"] = args.angles
-    config = PlannerConfig(**kw)
-    warm_s = planner.warm_up()
-    if warm_s > 2.0:
-        print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation; "
-              f"later runs load them)", file=sys.stderr)
-    result = planner.plan(scenario, config)
+    result = plan_scenario(scenario, PlannerConfig(**kw))
     png = None
     if plot is not None:
         from .plot import render_png
