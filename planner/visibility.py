@@ -423,15 +423,23 @@ def segments_blocked(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray |
         neg = np.full(m, -1, dtype=np.int64)
         ia = neg if ia is None else np.ascontiguousarray(ia, dtype=np.int64)
         ib = neg if ib is None else np.ascontiguousarray(ib, dtype=np.int64)
-        if m * n > _DENSE_LIMIT:
-            seg, edge = _candidate_pairs(rs, a, b)
+        a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
+        if m * n <= _DENSE_LIMIT:
+            none = np.zeros(0, dtype=np.int64)
+            return _kernels.blocked(*rs.kernel_args(), a, b, ia, ib, none, none)
+        # many segments among many edges: candidate edges from the STRtree, in chunks of
+        # segments so that the candidate lists stay small
+        out = np.zeros(m, dtype=bool)
+        step = max(1, _CHUNK_PAIRS // min(n, 400))
+        for lo in range(0, m, step):
+            sl = slice(lo, lo + step)
+            seg, edge = _candidate_pairs(rs, a[sl], b[sl])
             order = np.argsort(seg, kind="stable")
-            ptr = np.searchsorted(seg[order], np.arange(m + 1)).astype(np.int64)
+            ptr = np.searchsorted(seg[order], np.arange(len(a[sl]) + 1)).astype(np.int64)
             cand = np.ascontiguousarray(edge[order], dtype=np.int64)
-        else:
-            ptr = cand = np.zeros(0, dtype=np.int64)
-        return _kernels.blocked(*rs.kernel_args(), np.ascontiguousarray(a),
-                                np.ascontiguousarray(b), ia, ib, ptr, cand)
+            out[sl] = _kernels.blocked(*rs.kernel_args(), a[sl], b[sl], ia[sl], ib[sl], ptr,
+                                       cand)
+        return out
     s, _ = _blocking(rs, a, b, ia, ib)
     out = np.zeros(len(a), dtype=bool)
     out[s] = True
@@ -450,12 +458,12 @@ def _tangent_at(rs: RingSet, v: np.ndarray, other: np.ndarray) -> np.ndarray:
     return ~(((o1 > TOL_M) & (o2 < -TOL_M)) | ((o1 < -TOL_M) & (o2 > TOL_M)))
 
 
-#: Graphs with at most this many nodes get all-pairs shortest paths when built, so that each
-#: query is one numpy minimum; larger ones run Dijkstra per query.
+#: The numpy code: graphs with at most this many nodes get all-pairs shortest paths when
+#: built, so that each query is one numpy minimum; larger ones run Dijkstra per query. (The
+#: compiled kernels search every graph with A*, finding its edges on the way.)
 _ALL_PAIRS_MAX_NODES = 120
-#: Graphs with at most this many nodes are searched by the compiled A* (when numba is there);
-#: larger ones get their edges from the STRtree-backed test first.
-_LAZY_MAX_NODES = 400
+#: Node pairs tested at once when a graph is built whole (memory).
+_GRAPH_PAIRS_PER_BLOCK = 500_000
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -473,17 +481,25 @@ class _Graph:
 def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
     nodes = np.nonzero(node_mask)[0]
     k = len(nodes)
-    if _kernels.AVAILABLE and USE_JIT and k <= _LAZY_MAX_NODES:
+    if _kernels.AVAILABLE and USE_JIT:
         # the compiled A* finds the edges it needs while it searches (see _graph_path)
         return _Graph(rings=rs, nodes=nodes, matrix=None, dist=None, pred=None, lazy=True)
     if k >= 2:
-        i, j = np.triu_indices(k, 1)
-        vi, vj = nodes[i], nodes[j]
-        pi, pj = rs.verts[vi], rs.verts[vj]
-        ok = _tangent_at(rs, vi, pj) & _tangent_at(rs, vj, pi)
-        i, j, vi, vj = i[ok], j[ok], vi[ok], vj[ok]
-        free = ~segments_blocked(rs, rs.verts[vi], rs.verts[vj], vi, vj)
-        i, j = i[free], j[free]
+        # node pairs (i < j) in blocks of rows, so that memory stays bounded on a large graph
+        rows = max(1, _GRAPH_PAIRS_PER_BLOCK // k)
+        ii, jj = [], []
+        for lo in range(0, k - 1, rows):
+            hi = min(k - 1, lo + rows)
+            i, j = np.nonzero(np.arange(k)[None, :] > np.arange(lo, hi)[:, None])
+            i += lo
+            vi, vj = nodes[i], nodes[j]
+            pi, pj = rs.verts[vi], rs.verts[vj]
+            ok = _tangent_at(rs, vi, pj) & _tangent_at(rs, vj, pi)
+            i, j, vi, vj = i[ok], j[ok], vi[ok], vj[ok]
+            free = ~segments_blocked(rs, rs.verts[vi], rs.verts[vj], vi, vj)
+            ii.append(i[free])
+            jj.append(j[free])
+        i, j = np.concatenate(ii), np.concatenate(jj)
         w = np.linalg.norm(rs.verts[nodes[i]] - rs.verts[nodes[j]], axis=1)
     else:
         i = j = np.zeros(0, dtype=np.int64)

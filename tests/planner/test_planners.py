@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import planner
-from planner import NoPathError, Obstacle, PlannerConfig, Scenario, ScenarioError, plan
+from planner import NoPathError, Obstacle, PlannerConfig, Scenario, ScenarioError, _kernels, plan
 from planner.scenario import point_prism_distance
 from tests.conftest import needs_manhattan
 
@@ -221,3 +221,16 @@ def test_bundled_missions(path, name):
 def test_manhattan_city(manhattan, name):
     p = plan(manhattan, PlannerConfig(planner=name))
     check_plan(manhattan, p)
+
+
+@needs_manhattan
+@pytest.mark.slow
+@pytest.mark.skipif(not _kernels.AVAILABLE,
+                    reason="without the compiled kernels the exact city graph takes about 30 s")
+def test_manhattan_exact_2d_is_no_longer_than_blovl2d(manhattan):
+    """vg2d searches the visibility graph among all 1239 footprints (2349 nodes): its path is the
+    shortest of the 2D problem, so blovl2d, with the same altitude profile, is never shorter."""
+    exact = plan(manhattan, PlannerConfig(planner="vg2d"))
+    check_plan(manhattan, exact)
+    blovl = plan(manhattan, PlannerConfig(planner="blovl2d"))
+    assert exact.length_m <= blovl.length_m + 1e-6
