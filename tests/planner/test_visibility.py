@@ -170,3 +170,18 @@ def test_start_at_an_obstacle_vertex_within_rounding(corner, t, jit, monkeypatch
         path = w.blovl(s, t)
         assert np.all(np.hypot(*np.diff(path, axis=0).T) > 1e-6), (s, path)
         assert path_is_free(path, polys)
+
+
+def test_numpy_graph_built_in_blocks_is_the_same_graph(monkeypatch):
+    """The numpy code tests node pairs in blocks of rows (memory): any block size, same edges."""
+    monkeypatch.setattr(vis, "USE_JIT", False)
+    rng = np.random.default_rng(5)
+    polys = [sq(x, y, x + w, y + h) for (x, y), (w, h) in
+             zip(rng.uniform(0, 100, (12, 2)), rng.uniform(2, 9, (12, 2)))]
+    rs = RingSet.from_polygons(vis._merge(np.array(polys, dtype=object)))
+    whole = vis._build_graph(rs, rs.convex)
+    monkeypatch.setattr(vis, "_GRAPH_PAIRS_PER_BLOCK", 7)
+    blocks = vis._build_graph(rs, rs.convex)
+    assert np.array_equal(whole.nodes, blocks.nodes)
+    assert np.allclose(whole.dist, blocks.dist)
+    assert np.isfinite(whole.dist).sum() > len(whole.nodes)  # there are edges
