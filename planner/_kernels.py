@@ -22,6 +22,7 @@ Compiled code is cached on disk (``cache=True``): the first run on a machine com
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 
@@ -41,8 +42,26 @@ TOL_M = 1e-7
 TOL_SIN = 1e-10
 
 
+#: Whether compiled code is kept on disk between runs (False when numba finds no writable
+#: cache directory: then every process compiles again).
+CACHED = AVAILABLE
+
+
 def _jit(fn):
-    return njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else fn
+    global CACHED
+    if not AVAILABLE:
+        return fn
+    options = {"nogil": True, "error_model": "numpy"}
+    if CACHED:
+        try:
+            return njit(cache=True, **options)(fn)
+        except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+            CACHED = False
+            logging.getLogger(__name__).warning(
+                "numba has no writable cache directory next to %s or in the user's cache: the "
+                "planner's kernels are compiled again in every process (set NUMBA_CACHE_DIR "
+                "to a writable directory to keep them)", __file__)
+    return njit(**options)(fn)
 
 
 @_jit

@@ -1,8 +1,12 @@
 """The compiled kernels (planner/_kernels.py) give the same answers as the numpy code they
 replace, on random obstacles with the degenerate cases a plane produces: shared walls, segments
-along edges and through vertices, vertices on other obstacles."""
+along edges and through vertices, vertices on other obstacles; and they run where their compiled
+code cannot be cached."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -171,3 +175,22 @@ def test_cross_sections_agree(kind, monkeypatch):
         assert np.array_equal(got.rings.owner, want.rings.owner)
         assert np.allclose(got.rings.verts, want.rings.verts, atol=1e-9, rtol=0)
         assert len(got) > 0
+
+
+def test_without_a_writable_cache_the_kernels_compile_per_process():
+    """A read-only install run by a user without a writable home: numba finds no cache
+    directory. The planner must still import and run (compiling in each process) and say why."""
+    code = ("import numba.core.caching as c\n"
+            "c.CacheImpl._locator_classes = []  # as if no cache directory were writable\n"
+            "import numpy as np\n"
+            "from planner import _kernels\n"
+            "from planner.visibility import RingSet, segments_blocked\n"
+            "rs = RingSet.from_coords(np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float),\n"
+            "                         np.zeros(4, dtype=np.int64))\n"
+            "print(_kernels.CACHED, segments_blocked(rs, np.array([[-5.0, 5.0]]),\n"
+            "                                        np.array([[15.0, 5.0]]))[0])\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=300, check=False)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "True"]
+    assert "NUMBA_CACHE_DIR" in r.stderr
