@@ -28,12 +28,15 @@ import os
 
 import numpy as np
 
-try:  # numba is a dependency where it has wheels; elsewhere the numpy code runs
-    if os.environ.get("BLOVL_NO_JIT", "") not in ("", "0"):
-        raise ImportError("BLOVL_NO_JIT is set")
-    from numba import njit
-except ImportError:  # pragma: no cover - depends on the platform
-    njit = None
+njit = None
+if os.environ.get("BLOVL_NO_JIT", "") in ("", "0"):
+    try:  # numba is a dependency where it has wheels; elsewhere the numpy code runs
+        from numba import njit
+    except (ImportError, OSError) as exc:  # pragma: no cover - depends on the platform
+        if getattr(exc, "name", None) != "numba":  # installed, but broken or mismatched
+            logging.getLogger(__name__).warning(
+                "numba does not load (%s): the planner runs its numpy code, about 6 times "
+                "slower", exc)
 
 AVAILABLE = njit is not None
 
