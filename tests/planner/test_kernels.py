@@ -30,15 +30,20 @@ def test_tolerances_are_the_same():
 
 
 def _obstacles(draw_seed: int) -> list[shapely.Polygon]:
-    """Boxes on a 10 m grid (so that many share walls and corners), some rotated or non-convex."""
+    """Boxes on a 10 m grid (so that many share walls and corners), some rotated, non-convex or
+    with collinear vertices."""
     rng = np.random.default_rng(draw_seed)
     polys = []
     for _ in range(int(rng.integers(2, 9))):
         x0, y0 = rng.integers(0, 8, size=2) * 10.0
         w, h = rng.integers(1, 4, size=2) * 10.0
-        kind = rng.integers(0, 3)
+        kind = rng.integers(0, 4)
         if kind == 0:
             polys.append(shapely.box(x0, y0, x0 + w, y0 + h))
+        elif kind == 3:  # a box with a vertex in the middle of each edge (collinear vertices)
+            polys.append(shapely.Polygon([(x0, y0), (x0 + w / 2, y0), (x0 + w, y0),
+                                          (x0 + w, y0 + h / 2), (x0 + w, y0 + h),
+                                          (x0 + w / 2, y0 + h), (x0, y0 + h), (x0, y0 + h / 2)]))
         elif kind == 1:  # an L
             polys.append(shapely.Polygon([(x0, y0), (x0 + w, y0), (x0 + w, y0 + 10),
                                           (x0 + 10, y0 + 10), (x0 + 10, y0 + h + 10),
