@@ -47,6 +47,16 @@ def test_plan_writes_plan_json_and_picture(tmp_path, capsys):
     assert "verified" in capsys.readouterr().out
 
 
+def test_plan_says_how_close_the_path_comes(tmp_path, capsys):
+    """The summary line gives the closest approach, or says that nothing is near."""
+    assert main(["plan", str(scenario_file(tmp_path))]) == 0
+    assert "closest obstacle 2.01 m" in capsys.readouterr().out  # clearance 2 m + 1 cm margin
+    far = [{"id": 1, "footprint": [[40, 50], [60, 50], [60, 70], [40, 70]], "base": 0.0,
+            "top": 50.0}]
+    assert main(["plan", str(scenario_file(tmp_path, obstacles=far))]) == 0
+    assert "no obstacle within 3 m" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("planner", ["blovl2d", "blovl3d", "vg2d"])
 def test_plan_with_each_planner_and_angles(tmp_path, planner):
     out = tmp_path / "p.json"
