@@ -1,4 +1,6 @@
-"""Shared fixtures: paths to the repository and to the shared data beside it."""
+"""Shared fixtures: paths to the repository and to the shared data beside it; the planner's
+compiled kernels are compiled (on a clean checkout) or loaded before the first test, so that no
+test pays for it in the middle of a timed exchange with a running mock."""
 
 from __future__ import annotations
 
@@ -20,3 +22,10 @@ def manhattan():
     import planner
 
     return planner.load_scenario(MANHATTAN)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    import planner
+
+    planner.warm_up()
