@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from planner import Origin, Plan
+from planner.checks import one_of
 
 from .errors import BridgeError, BridgeInputError
 from .link import Identity, open_link, wait_for_autopilot
@@ -67,8 +68,7 @@ def run_upload_benchmark(*, n_items: int = 100, loss: float = 0.0, repeats: int 
     ``median_s``, ``min_s``, ``max_s``, ``retries`` (per run), ``attempts`` (per run) and
     ``failures`` (runs that ended in an UploadError; their time is in ``runs_s`` too).
     """
-    if flavour not in FLAVOURS:
-        raise BridgeInputError(f"flavour: {flavour!r}; choose from {', '.join(FLAVOURS)}")
+    one_of(flavour, FLAVOURS, "flavour", "autopilot flavour", BridgeInputError)
     if not 0.0 <= loss < 1.0:
         raise BridgeInputError(f"loss: must be in [0, 1), got {loss!r}")
     if repeats < 1:

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.checks import one_of
 from planner.errors import ScenarioError
 from planner.io import read_json, write_bytes_atomic
 
@@ -93,9 +94,7 @@ class MissionFile:
     notes: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
-        if self.flavour not in FLAVOURS:
-            raise BridgeInputError(f"flavour: unknown {self.flavour!r}; choose from "
-                                   f"{', '.join(FLAVOURS)}")
+        one_of(self.flavour, FLAVOURS, "flavour", "autopilot flavour", BridgeInputError)
         for name, mt in (("mission", 0), ("fence", 1), ("rally", 2)):
             items = tuple(getattr(self, name))
             for k, it in enumerate(items):

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from planner.checks import one_of
+
 from .errors import MissionBuildError
 from .geodesy import deg_to_e7, enu_to_wgs84
 from .protocol import Cmd, Frame, MissionItem, MissionType
@@ -55,10 +57,7 @@ _NAN = float("nan")
 
 
 def _check_flavour(flavour: str) -> str:
-    if flavour not in FLAVOURS:
-        raise MissionBuildError(f"flavour: unknown autopilot flavour {flavour!r}; choose from "
-                                f"{', '.join(FLAVOURS)}")
-    return flavour
+    return one_of(flavour, FLAVOURS, "flavour", "autopilot flavour", MissionBuildError)
 
 
 def _nonneg(value: Any, what: str) -> float:
@@ -97,12 +96,8 @@ class MissionOptions:
 
     def __post_init__(self) -> None:
         _check_flavour(self.flavour)
-        if self.altitude not in ALTITUDE_MODES:
-            raise MissionBuildError(f"altitude: unknown mode {self.altitude!r}; choose from "
-                                    f"{', '.join(ALTITUDE_MODES)}")
-        if self.final not in FINAL_ACTIONS:
-            raise MissionBuildError(f"final: unknown action {self.final!r}; choose from "
-                                    f"{', '.join(FINAL_ACTIONS)}")
+        one_of(self.altitude, ALTITUDE_MODES, "altitude", "mode", MissionBuildError)
+        one_of(self.final, FINAL_ACTIONS, "final", "action", MissionBuildError)
         object.__setattr__(self, "acceptance_radius_m",
                            _nonneg(self.acceptance_radius_m, "acceptance_radius_m"))
         object.__setattr__(self, "hold_s", _nonneg(self.hold_s, "hold_s"))

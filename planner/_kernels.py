@@ -130,8 +130,8 @@ def _near_ring(verts, nxt, lo, hi, px, py, tol):
 
 @_jit
 def _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, ax, ay, bx, by,
-                 va, vb, edges, hits):
-    """Test one segment against the listed edges (all when ``edges`` has a single -1).
+                 va, vb, hits):
+    """Test one segment against every edge (bounding boxes first).
 
     With ``hits`` empty: return at the first way in (True) or False. Otherwise mark in ``hits``
     every ring the segment enters and return whether any."""
@@ -156,10 +156,7 @@ def _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pb
     xhi = max(ax, bx)
     ylo = min(ay, by)
     yhi = max(ay, by)
-    all_edges = len(edges) == 1 and edges[0] < 0
-    n = len(verts) if all_edges else len(edges)
-    for q in range(n):
-        e = q if all_edges else edges[q]
+    for e in range(len(verts)):
         if xlo > ebox[e, 2] or xhi < ebox[e, 0] or ylo > ebox[e, 3] or yhi < ebox[e, 1]:
             continue
         if _edge_blocks(verts, eo, ei, elen, convex, e, ax, ay, dx, dy, ld):
@@ -187,19 +184,15 @@ def _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pb
 
 
 @_jit
-def blocked(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, a, b, ia, ib,
-            cand_ptr, cand_edge):
+def blocked(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, a, b, ia, ib):
     """Bool (m,): whether segment a[i] -> b[i] enters an obstacle. ``ia``/``ib``: the vertex
-    index of an endpoint or -1. ``cand_ptr``/``cand_edge``: the candidate edges of each segment
-    in CSR form, or ``cand_ptr`` empty to test every edge (with bounding boxes)."""
+    index of an endpoint or -1."""
     m = len(a)
     out = np.zeros(m, dtype=np.bool_)
-    every = np.full(1, -1, dtype=np.int64)
     none = np.zeros(0, dtype=np.bool_)
     for i in range(m):
-        edges = every if len(cand_ptr) == 0 else cand_edge[cand_ptr[i]:cand_ptr[i + 1]]
         out[i] = _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                              a[i, 0], a[i, 1], b[i, 0], b[i, 1], ia[i], ib[i], edges, none)
+                              a[i, 0], a[i, 1], b[i, 0], b[i, 1], ia[i], ib[i], none)
     return out
 
 
@@ -210,7 +203,7 @@ def entered(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pb
     if len(rstart) == 0:
         return hits[:0]
     _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, ax, ay, bx, by,
-                 -1, -1, np.full(1, -1, dtype=np.int64), hits)
+                 -1, -1, hits)
     return hits
 
 
@@ -341,10 +334,9 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
 
     Returns the node positions along the path, [-2] when s sees t directly, or [-1] when there
     is no path."""
-    every = np.full(1, -1, dtype=np.int64)
     none = np.zeros(0, dtype=np.bool_)
     if not _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                        sx, sy, tx, ty, -1, -1, every, none):
+                        sx, sy, tx, ty, -1, -1, none):
         return np.full(1, -2, dtype=np.int64)
     k = len(nodes)
     # positions 0..k-1 are the nodes, k is the target; the start is expanded first, by hand
@@ -367,7 +359,7 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
             continue
         if _tangent(verts, nxt, prv, v, sx, sy) and not _one_segment(
                 verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                sx, sy, x, y, -1, v, every, none):
+                sx, sy, x, y, -1, v, none):
             g[q] = math.hypot(x - sx, y - sy)
             f[q] = g[q] + h[q]
     while True:
@@ -397,7 +389,7 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
             if not (_tangent(verts, nxt, prv, vu, xq, yq) and _tangent(verts, nxt, prv, vq, xu, yu)):
                 continue
             if _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                            xu, yu, xq, yq, vu, vq, every, none):
+                            xu, yu, xq, yq, vu, vq, none):
                 continue
             g[q] = g[u] + w
             f[q] = g[q] + h[q]
@@ -406,7 +398,7 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
             if to_t[u] == 0:
                 sees = _tangent(verts, nxt, prv, vu, tx, ty) and not _one_segment(
                     verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                    tx, ty, xu, yu, -1, vu, every, none)
+                    tx, ty, xu, yu, -1, vu, none)
                 to_t[u] = 1 if sees else 2
             if to_t[u] == 1:
                 g[k] = g[u] + h[u]
@@ -547,6 +539,12 @@ def ring_arrays(coords, ring_idx, n_rings):
 
 
 @_jit
+def _times(x, y, m):
+    """The row vector (x, y) times the 2 x 2 matrix m."""
+    return x * m[0, 0] + y * m[1, 0], x * m[0, 1] + y * m[1, 1]
+
+
+@_jit
 def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
     """Cross-sections of prisms with the plane z = o[2] + g . (xy - o[:2]) (see
     planner.sections): footprints wholly in [base, top] as they are, convex ones clipped to the
@@ -583,10 +581,7 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
     for i in range(n):
         if full[i]:
             for k in range(offsets[i], offsets[i + 1]):
-                x = verts[k, 0] - ox
-                y = verts[k, 1] - oy
-                coords[nv, 0] = x * m[0, 0] + y * m[1, 0]
-                coords[nv, 1] = x * m[0, 1] + y * m[1, 1]
+                coords[nv, 0], coords[nv, 1] = _times(verts[k, 0] - ox, verts[k, 1] - oy, m)
                 ring[nv] = nr
                 nv += 1
             src[nr] = i
@@ -601,10 +596,8 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
         hi = (top[i] - o[2]) / gn
         kk = counts[i]
         for a in range(kk):
-            x = verts[offsets[i] + a, 0] - ox
-            y = verts[offsets[i] + a, 1] - oy
-            qr[a, 0] = x * rot[0, 0] + y * rot[1, 0]
-            qr[a, 1] = x * rot[0, 1] + y * rot[1, 1]
+            qr[a, 0], qr[a, 1] = _times(verts[offsets[i] + a, 0] - ox,
+                                        verts[offsets[i] + a, 1] - oy, rot)
         c = 0
         for a in range(kk):
             b = a + 1 if a + 1 < kk else 0
@@ -625,11 +618,10 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
         if c < 3:
             continue
         for a in range(c):
-            # back to ground axes, then into the plane
-            x = out[a, 0] * rot[0, 0] + out[a, 1] * rot[0, 1]
-            y = out[a, 0] * rot[1, 0] + out[a, 1] * rot[1, 1]
-            coords[nv, 0] = x * m[0, 0] + y * m[1, 0]
-            coords[nv, 1] = x * m[0, 1] + y * m[1, 1]
+            # back to ground axes (rot is orthogonal: its inverse is its transpose), then into
+            # the plane
+            x, y = _times(out[a, 0], out[a, 1], rot.T)
+            coords[nv, 0], coords[nv, 1] = _times(x, y, m)
             ring[nv] = nr
             nv += 1
         src[nr] = i

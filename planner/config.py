@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .checks import one_of
 from .errors import ScenarioError
 
 __all__ = ["EXTENSION_RULES", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig"]
@@ -43,12 +44,8 @@ class PlannerConfig:
     max_core_calls: int = 200
 
     def __post_init__(self) -> None:
-        if self.planner not in PLANNERS:
-            raise ScenarioError(f"planner: unknown planner {self.planner!r}; choose from "
-                                f"{', '.join(PLANNERS)}")
-        if self.extension not in EXTENSION_RULES:
-            raise ScenarioError(f"extension: unknown rule {self.extension!r}; choose from "
-                                f"{', '.join(EXTENSION_RULES)}")
+        one_of(self.planner, PLANNERS, "planner", "planner")
+        one_of(self.extension, EXTENSION_RULES, "extension", "rule")
         angles = tuple(float(a) for a in self.angles_deg)
         if not angles:
             raise ScenarioError("angles: at least one angle is needed")

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from .checks import finite_float, one_of
 from .errors import ScenarioError
 from .scenario import Obstacle, Origin, Scenario
 
@@ -140,8 +141,7 @@ def random_scenario(
     n = _count(n)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ScenarioError(f"seed: must be an integer >= 0, got {seed!r}")
-    if kind not in _KINDS:
-        raise ScenarioError(f"kind: unknown kind {kind!r}; choose from {', '.join(KINDS)}")
+    one_of(kind, KINDS, "kind", "kind")
     spec = _KINDS[kind]
     clearance = _nonneg(clearance, "clearance")
     slack = _nonneg(endpoint_slack_m, "endpoint_slack_m")
@@ -156,8 +156,8 @@ def random_scenario(
     if size is not None and size[1] > area:
         raise ScenarioError(f"size_m: max {size[1]:g} m does not fit in the area of {area:g} m")
     heights = _range(height_m, "height_m", positive=True) if height_m is not None else spec.height_m
-    max_alt = spec.max_alt if max_alt is None else _finite(max_alt, "max_alt")
-    min_alt = _finite(min_alt, "min_alt")
+    max_alt = spec.max_alt if max_alt is None else finite_float(max_alt, "max_alt")
+    min_alt = finite_float(min_alt, "min_alt")
     p_start = np.array(start, dtype=float)
     p_target = np.array(target, dtype=float)
     for label, p in (("start", p_start), ("target", p_target)):
@@ -197,17 +197,8 @@ def _count(n: Any) -> int:
     return int(n)
 
 
-def _finite(v: Any, what: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ScenarioError(f"{what}: expected a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise ScenarioError(f"{what}: must be finite, got {f!r}")
-    return f
-
-
 def _nonneg(v: Any, what: str) -> float:
-    f = _finite(v, what)
+    f = finite_float(v, what)
     if f < 0.0:
         raise ScenarioError(f"{what}: must be >= 0, got {f:g}")
     return f

@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from .checks import finite_float, is_number
 from .errors import ScenarioError
 
 __all__ = ["DEFAULT_CLEARANCE", "DEFAULT_MIN_ALT", "Obstacle", "Origin", "Scenario"]
@@ -32,21 +33,8 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return repr(v) if not math.isfinite(v) else f"{v:g}"
     if isinstance(v, (list, tuple, np.ndarray)):
-        return "(" + ", ".join(_fmt(float(x)) if _is_number(x) else repr(x) for x in v) + ")"
+        return "(" + ", ".join(_fmt(float(x)) if is_number(x) else repr(x) for x in v) + ")"
     return repr(v)
-
-
-def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
-def _finite_float(value: Any, what: str) -> float:
-    if not _is_number(value):
-        raise ScenarioError(f"{what}: expected a number, got {value!r}")
-    f = float(value)
-    if not math.isfinite(f):
-        raise ScenarioError(f"{what}: must be finite, got {f!r}")
-    return f
 
 
 def _point3(value: Any, what: str) -> np.ndarray:
@@ -54,7 +42,7 @@ def _point3(value: Any, what: str) -> np.ndarray:
         value = value.tolist()
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise ScenarioError(f"{what}: expected [x, y, z] in metres, got {value!r}")
-    arr = np.array([_finite_float(v, f"{what}[{i}]") for i, v in enumerate(value)], dtype=float)
+    arr = np.array([finite_float(v, f"{what}[{i}]") for i, v in enumerate(value)], dtype=float)
     arr.setflags(write=False)
     return arr
 
@@ -68,9 +56,9 @@ class Origin:
     alt_m: float = 0.0
 
     def __post_init__(self) -> None:
-        lat = _finite_float(self.lat_deg, "origin.lat")
-        lon = _finite_float(self.lon_deg, "origin.lon")
-        alt = _finite_float(self.alt_m, "origin.alt")
+        lat = finite_float(self.lat_deg, "origin.lat")
+        lon = finite_float(self.lon_deg, "origin.lon")
+        alt = finite_float(self.alt_m, "origin.alt")
         if not -90.0 <= lat <= 90.0:
             raise ScenarioError(f"origin.lat: must be within [-90, 90] degrees, got {lat:g}")
         if not -180.0 <= lon <= 180.0:
@@ -114,8 +102,8 @@ class Obstacle:
             oid = int(oid)
             object.__setattr__(self, "id", oid)
         name = f"obstacle {oid}"
-        base = _finite_float(self.base, f"{name}: base")
-        top = _finite_float(self.top, f"{name}: top")
+        base = finite_float(self.base, f"{name}: base")
+        top = finite_float(self.top, f"{name}: top")
         if top <= base:
             raise ScenarioError(f"{name}: top {top:g} must be above base {base:g}")
         raw = self.footprint
@@ -127,8 +115,8 @@ class Obstacle:
         for i, p in enumerate(raw):
             if not isinstance(p, (list, tuple)) or len(p) != 2:
                 raise ScenarioError(f"{name}: footprint vertex {i} must be [x, y], got {p!r}")
-            pts.append((_finite_float(p[0], f"{name}: footprint vertex {i} x"),
-                        _finite_float(p[1], f"{name}: footprint vertex {i} y")))
+            pts.append((finite_float(p[0], f"{name}: footprint vertex {i} x"),
+                        finite_float(p[1], f"{name}: footprint vertex {i} y")))
         # Drop a closing vertex and consecutive repeats: they carry no shape.
         clean: list[tuple[float, float]] = []
         for p in pts:
@@ -226,11 +214,11 @@ class Scenario:
     def __post_init__(self) -> None:
         start = _point3(self.start, "start")
         target = _point3(self.target, "target")
-        clearance = _finite_float(self.clearance, "clearance")
+        clearance = finite_float(self.clearance, "clearance")
         if clearance < 0:
             raise ScenarioError(f"clearance: must be >= 0 m, got {clearance:g}")
-        min_alt = _finite_float(self.min_alt, "min_alt")
-        max_alt = None if self.max_alt is None else _finite_float(self.max_alt, "max_alt")
+        min_alt = finite_float(self.min_alt, "min_alt")
+        max_alt = None if self.max_alt is None else finite_float(self.max_alt, "max_alt")
         if max_alt is not None and max_alt <= min_alt:
             raise ScenarioError(f"max_alt: {max_alt:g} must be above min_alt {min_alt:g}")
         if not isinstance(self.name, str):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -417,29 +418,16 @@ def segments_blocked(rs: RingSet, a: np.ndarray, b: np.ndarray, ia: np.ndarray |
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
     if _kernels.AVAILABLE and USE_JIT:
-        m, n = len(a), len(rs)
-        if m == 0 or n == 0:
+        m = len(a)
+        if m == 0 or len(rs) == 0:
             return np.zeros(m, dtype=bool)
         neg = np.full(m, -1, dtype=np.int64)
         ia = neg if ia is None else np.ascontiguousarray(ia, dtype=np.int64)
         ib = neg if ib is None else np.ascontiguousarray(ib, dtype=np.int64)
-        a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
-        if m * n <= _DENSE_LIMIT:
-            none = np.zeros(0, dtype=np.int64)
-            return _kernels.blocked(*rs.kernel_args(), a, b, ia, ib, none, none)
-        # many segments among many edges: candidate edges from the STRtree, in chunks of
-        # segments so that the candidate lists stay small
-        out = np.zeros(m, dtype=bool)
-        step = max(1, _CHUNK_PAIRS // min(n, 400))
-        for lo in range(0, m, step):
-            sl = slice(lo, lo + step)
-            seg, edge = _candidate_pairs(rs, a[sl], b[sl])
-            order = np.argsort(seg, kind="stable")
-            ptr = np.searchsorted(seg[order], np.arange(len(a[sl]) + 1)).astype(np.int64)
-            cand = np.ascontiguousarray(edge[order], dtype=np.int64)
-            out[sl] = _kernels.blocked(*rs.kernel_args(), a[sl], b[sl], ia[sl], ib[sl], ptr,
-                                       cand)
-        return out
+        # every edge, bounding boxes first (the compiled search never tests many segments at
+        # once, so no spatial index pays for itself)
+        return _kernels.blocked(*rs.kernel_args(), np.ascontiguousarray(a),
+                                np.ascontiguousarray(b), ia, ib)
     s, _ = _blocking(rs, a, b, ia, ib)
     out = np.zeros(len(a), dtype=bool)
     out[s] = True
@@ -687,7 +675,7 @@ class PlaneWorld:
         self.extension = extension
         self.node_ok = node_ok
         self._labels: np.ndarray | None = None
-        self._blobs: dict = {}
+        self._merged_groups: dict[int, RingSet] = {}
         self._graphs: dict[frozenset, _Graph] = {}
         self._core_cache: dict[tuple[bytes, bytes], np.ndarray] = {}
         self.core_calls = 0
@@ -731,45 +719,39 @@ class PlaneWorld:
                 np.zeros(0, dtype=np.int64)
         return np.array(sorted(hit), dtype=np.int64)
 
-    @property
+    @cached_property
     def _group_sizes(self) -> np.ndarray:
-        sizes = self._blobs.get("sizes")
-        if sizes is None:
-            sizes = np.bincount(self.labels) if len(self.labels) else np.zeros(0, dtype=np.int64)
-            self._blobs["sizes"] = sizes
-        return sizes
+        return np.bincount(self.labels) if len(self.labels) else np.zeros(0, dtype=np.int64)
 
+    @cached_property
     def _small_group_nodes(self) -> np.ndarray:
         """Which vertices of the sections may be nodes when their group is small (see _graph):
         the convex ones that lie neither inside nor on another section of their group."""
-        ok = self._blobs.get("small")
-        if ok is None:
-            atoms = self.atoms
-            ok = atoms.convex.copy()
-            sizes = self._group_sizes
-            if len(sizes) and sizes.max() > 1:
-                if _kernels.AVAILABLE and USE_JIT:
-                    ok &= ~_kernels.shared_vertices(*atoms.kernel_args(), self.labels, TOL_M)
-                else:
-                    polys = atoms.polygons
-                    for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
-                        idx = np.nonzero(self.labels == group)[0]
-                        vs = np.nonzero(np.isin(atoms.owner, idx))[0]
-                        near = shapely.dwithin(shapely.points(atoms.verts[vs])[:, None],
-                                               polys[idx][None, :], TOL_M)
-                        near[idx[None, :] == atoms.owner[vs][:, None]] = False
-                        ok[vs] &= ~near.any(axis=1)
-            self._blobs["small"] = ok
+        atoms = self.atoms
+        ok = atoms.convex.copy()
+        sizes = self._group_sizes
+        if len(sizes) and sizes.max() > 1:
+            if _kernels.AVAILABLE and USE_JIT:
+                ok &= ~_kernels.shared_vertices(*atoms.kernel_args(), self.labels, TOL_M)
+            else:
+                polys = atoms.polygons
+                for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
+                    idx = np.nonzero(self.labels == group)[0]
+                    vs = np.nonzero(np.isin(atoms.owner, idx))[0]
+                    near = shapely.dwithin(shapely.points(atoms.verts[vs])[:, None],
+                                           polys[idx][None, :], TOL_M)
+                    near[idx[None, :] == atoms.owner[vs][:, None]] = False
+                    ok[vs] &= ~near.any(axis=1)
         return ok
 
     def _merged(self, group: int) -> RingSet:
         """A large group's sections merged into one outline (cached)."""
-        rs = self._blobs.get(group)
+        rs = self._merged_groups.get(group)
         if rs is None:
             idx = np.nonzero(self.labels == group)[0]
             rs = RingSet.from_polygons(
                 _merge(self.atoms.polygons[idx], np.zeros(len(idx), dtype=np.int64)))
-            self._blobs[group] = rs
+            self._merged_groups[group] = rs
         return rs
 
     def _graph(self, members: frozenset) -> _Graph:
@@ -794,7 +776,7 @@ class PlaneWorld:
                 if small:
                     keep = np.isin(self.labels, small)
                     parts.append(self.atoms.subset(np.nonzero(keep)[0]))
-                    masks.append(self._small_group_nodes()[keep[self.atoms.owner]])
+                    masks.append(self._small_group_nodes[keep[self.atoms.owner]])
                 for m in order:
                     if sizes[m] > limit:
                         parts.append(self._merged(m))

@@ -79,13 +79,15 @@ def test_segments_blocked_agrees(seed):
     assert len(bad) == 0, [(a[k].tolist(), b[k].tolist(), int(ia[k]), int(ib[k])) for k in bad[:5]]
 
 
-def test_segments_blocked_agrees_with_candidate_lists(monkeypatch):
-    """Above the dense limit the candidate edges come from an STRtree (CSR lists)."""
+def test_segments_blocked_agrees_with_the_numpy_strtree_path(monkeypatch):
+    """Above its dense limit the numpy code takes candidate edges from an STRtree, in chunks;
+    the kernel tests every edge. Same answers."""
     rs = RingSet.from_polygons(_obstacles(7))
     a, b, ia, ib = _segments(rs, np.random.default_rng(7), 3000)
-    monkeypatch.setattr(vis, "_DENSE_LIMIT", 10)
     compiled = segments_blocked(rs, a, b, ia, ib)
     monkeypatch.setattr(vis, "USE_JIT", False)
+    monkeypatch.setattr(vis, "_DENSE_LIMIT", 10)
+    monkeypatch.setattr(vis, "_CHUNK_PAIRS", 5000)
     assert np.array_equal(compiled, segments_blocked(rs, a, b, ia, ib))
 
 
@@ -105,7 +107,7 @@ def test_groups_nodes_and_core_agree(seed):
         try:
             w = PlaneWorld(polys)
             labels = w.labels
-            nodes = w._small_group_nodes()
+            nodes = w._small_group_nodes
             crossed = w.o_bl(s, t)
             try:
                 length = float(np.sum(np.hypot(*np.diff(w.exact(s, t), axis=0).T)))
