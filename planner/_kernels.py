@@ -8,8 +8,8 @@ the same tolerances and in the same order of cases, as the numpy code they repla
 - ``blocked`` / ``entered``: whether segments enter an obstacle (visibility) and which obstacles
   the base line enters (Core's O_BL);
 - ``shortest_path``: A* in the reduced visibility graph, testing only the edges it reaches;
-- ``touch_components`` / ``shared_vertices``: groups of touching obstacles, and the vertices that
-  lie on another obstacle of their group (no nodes);
+- ``touch_components`` / ``group_corners``: groups of touching obstacles, and which vertices are
+  convex corners of their group's union (the nodes);
 - ``ring_arrays``: what :meth:`planner.visibility.RingSet.from_coords` derives;
 - ``oblique_sections``: the cross-sections of prisms with convex footprints.
 
@@ -415,27 +415,95 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
 
 
 @_jit
-def shared_vertices(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                    labels, tol):
-    """Bool (n,): the vertices that lie inside, or within ``tol`` of, another ring of the same
-    group (``labels``: the group of each ring)."""
-    n = len(verts)
-    out = np.zeros(n, dtype=np.bool_)
+def _cone(eo, ei, k):
+    """The obstacle's interior angle at vertex k: the direction of its next edge (radians) and
+    the angle from there counter-clockwise to its previous edge."""
+    a0 = math.atan2(eo[k, 1], eo[k, 0])
+    return a0, (math.atan2(ei[k, 1], ei[k, 0]) - a0) % (2.0 * math.pi)
+
+
+@_jit
+def union_corner(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, labels,
+                 v, tol):
+    """Whether vertex v is a convex corner of the union of its group (``labels``: the group of
+    each ring), so a place where a shortest path may bend.
+
+    It is when v is convex in its own ring, lies inside no other ring of the group and on no
+    other ring's edge, and where other rings have a vertex at the same point (duplicated or
+    nested obstacles), all their interior angles there form one piece of less than 180 degrees;
+    of such a shared corner only the copy in the lowest-numbered ring counts.
+    """
+    if not convex[v]:
+        return False
+    r = owner[v]
+    x = verts[v, 0]
+    y = verts[v, 1]
+    a0, w0 = _cone(eo, ei, v)
     nr = len(rstart)
-    for v in range(n):
-        r = owner[v]
-        x = verts[v, 0]
-        y = verts[v, 1]
-        for q in range(nr):
-            if q == r or labels[q] != labels[r]:
-                continue
-            if x < pbox[q, 0] - tol or x > pbox[q, 2] + tol or y < pbox[q, 1] - tol or \
-                    y > pbox[q, 3] + tol:
-                continue
-            if _near_ring(verts, nxt, rstart[q], rend[q], x, y, tol) or \
-                    _inside_ring(verts, nxt, rstart[q], rend[q], x, y):
-                out[v] = True
+    starts = np.empty(nr)
+    widths = np.empty(nr)
+    n = 0
+    twin = False
+    for q in range(nr):
+        if q == r or labels[q] != labels[r]:
+            continue
+        if x < pbox[q, 0] - tol or x > pbox[q, 2] + tol or y < pbox[q, 1] - tol or \
+                y > pbox[q, 3] + tol:
+            continue
+        same = -1
+        for k in range(rstart[q], rend[q]):
+            if math.hypot(verts[k, 0] - x, verts[k, 1] - y) <= tol:
+                same = k
                 break
+        if same >= 0:
+            if not convex[same]:
+                return False
+            twin = twin or q < r
+            s, w = _cone(eo, ei, same)
+            starts[n] = (s - a0) % (2.0 * math.pi)
+            widths[n] = w
+            n += 1
+        elif _near_ring(verts, nxt, rstart[q], rend[q], x, y, tol) or \
+                _inside_ring(verts, nxt, rstart[q], rend[q], x, y):
+            return False
+    # join the other angles to v's own [0, w0], each as it is or one turn back
+    lo = 0.0
+    hi = w0
+    joined = np.zeros(n, dtype=np.bool_)
+    grew = True
+    while grew:
+        grew = False
+        for i in range(n):
+            if joined[i]:
+                continue
+            for s in (starts[i], starts[i] - 2.0 * math.pi):
+                if s <= hi + TOL_SIN and s + widths[i] >= lo - TOL_SIN:
+                    lo = min(lo, s)
+                    hi = max(hi, s + widths[i])
+                    joined[i] = True
+                    grew = True
+                    break
+    for i in range(n):
+        if not joined[i]:
+            return False  # the obstacles only touch at v: a pinch, not a corner
+    return not twin and hi - lo < math.pi - TOL_SIN
+
+
+@_jit
+def group_corners(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, labels,
+                  tol):
+    """Bool (n,): union_corner for every vertex (a vertex alone in its group: its convexity)."""
+    n = len(verts)
+    size = np.zeros(len(rstart) + 1, dtype=np.int64)
+    for q in range(len(rstart)):
+        size[labels[q]] += 1
+    out = np.empty(n, dtype=np.bool_)
+    for v in range(n):
+        if size[labels[owner[v]]] == 1:
+            out[v] = convex[v]
+        else:
+            out[v] = union_corner(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart,
+                                  rend, pbox, labels, v, tol)
     return out
 
 

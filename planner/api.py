@@ -5,13 +5,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import shapely
 
 from .blovl3d import plan_blovl2d, plan_blovl3d, plan_vg2d
 from .config import PlannerConfig
-from .errors import VerificationError
+from .errors import NoPathError, VerificationError
 from .result import Plan
-from .scenario import Obstacle, Scenario
-from .sections import inflate
+from .scenario import Obstacle, Scenario, point_prism_distance
+from .sections import Prisms, inflate
 from .verify import verify_path
 from .visibility import RingSet, segments_blocked
 
@@ -27,6 +28,27 @@ def _drop_repeats(w: np.ndarray) -> np.ndarray:
     if len(out) > 2 and np.allclose(out[-2], out[-1], atol=1e-9, rtol=0):
         out = np.delete(out, -2, axis=0)
     return out
+
+
+def _endpoints_outside(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> None:
+    """A valid scenario keeps its endpoints at least the clearance from every obstacle, but the
+    outline the planner keeps clear of is a little larger: the clearance plus the margin, with
+    mitred corners (see planner.sections.inflate). An endpoint in that gap cannot be planned
+    from; say so instead of reporting an enclosed target."""
+    if not len(prisms):
+        return
+    for label, p in (("start", scenario.start), ("target", scenario.target)):
+        over = shapely.contains_xy(prisms.polygons, p[0], p[1])
+        inside = np.nonzero(over & (prisms.base < p[2]) & (p[2] < prisms.top))[0]
+        if len(inside):
+            k = int(inside[0])
+            d = float(point_prism_distance(p[None], [scenario.obstacles[k]])[0, 0])
+            raise NoPathError(
+                f"the {label} {np.round(p, 2).tolist()} is {d:.2f} m from obstacle "
+                f"{prisms.ids[k]}, outside the clearance {scenario.clearance:g} m but inside "
+                f"the outline the planner keeps clear of (the clearance plus "
+                f"{config.margin_m:g} m, corners mitred out to twice that): move it further "
+                f"from the obstacle, or lower the clearance")
 
 
 def plan(scenario: Scenario, config: PlannerConfig | None = None) -> Plan:
@@ -46,6 +68,7 @@ def plan(scenario: Scenario, config: PlannerConfig | None = None) -> Plan:
     config = config or PlannerConfig()
     t0 = time.perf_counter()
     prisms = inflate(scenario.obstacles, scenario.clearance + config.margin_m)
+    _endpoints_outside(scenario, prisms, config)
     waypoints, stats = _PLANNERS[config.planner](scenario, prisms, config)
     waypoints = _drop_repeats(np.asarray(waypoints, dtype=float))
     t_plan = time.perf_counter() - t0

@@ -726,22 +726,24 @@ class PlaneWorld:
     @cached_property
     def _small_group_nodes(self) -> np.ndarray:
         """Which vertices of the sections may be nodes when their group is small (see _graph):
-        the convex ones that lie neither inside nor on another section of their group."""
+        the convex corners of the group's union (_kernels.union_corner)."""
         atoms = self.atoms
-        ok = atoms.convex.copy()
         sizes = self._group_sizes
-        if len(sizes) and sizes.max() > 1:
-            if _kernels.AVAILABLE and USE_JIT:
-                ok &= ~_kernels.shared_vertices(*atoms.kernel_args(), self.labels, TOL_M)
-            else:
-                polys = atoms.polygons
-                for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
-                    idx = np.nonzero(self.labels == group)[0]
-                    vs = np.nonzero(np.isin(atoms.owner, idx))[0]
-                    near = shapely.dwithin(shapely.points(atoms.verts[vs])[:, None],
-                                           polys[idx][None, :], TOL_M)
-                    near[idx[None, :] == atoms.owner[vs][:, None]] = False
-                    ok[vs] &= ~near.any(axis=1)
+        if not len(sizes) or sizes.max() == 1:
+            return atoms.convex.copy()
+        if _kernels.AVAILABLE and USE_JIT:
+            return _kernels.group_corners(*atoms.kernel_args(), self.labels, TOL_M)
+        ok = atoms.convex.copy()
+        polys = atoms.polygons
+        for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
+            idx = np.nonzero(self.labels == group)[0]
+            vs = np.nonzero(np.isin(atoms.owner, idx) & ok)[0]
+            near = shapely.dwithin(shapely.points(atoms.verts[vs])[:, None],
+                                   polys[idx][None, :], TOL_M)
+            near[idx[None, :] == atoms.owner[vs][:, None]] = False
+            # the few vertices on or in another section: the same test as the kernels, in Python
+            for v in vs[near.any(axis=1)]:
+                ok[v] = _kernels.union_corner(*atoms.kernel_args(), self.labels, int(v), TOL_M)
         return ok
 
     def _merged(self, group: int) -> RingSet:
@@ -759,8 +761,10 @@ class PlaneWorld:
 
         Touching rule: a small group keeps its sections as they are. A shortest path never bends
         at the notches where overlapping sections cross (they are concave), so no union is
-        needed; only the vertices inside or on another section of the group are no nodes (which
-        also keeps every node off other obstacles' boundaries, as the visibility test needs). The
+        needed; the nodes are the convex corners of the union: no vertex inside or on another
+        section (which also keeps every node off other obstacles' boundaries, as the visibility
+        test needs), except that duplicated or nested sections that share a corner keep one copy
+        of it. The
         numpy code merges a large group (a city block of row houses) into one outline, which has
         far fewer edges to test; the compiled kernels keep every group as it is. Both give the
         same nodes: the union's convex vertices are exactly those.

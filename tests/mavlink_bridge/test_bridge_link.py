@@ -171,9 +171,9 @@ def test_udp_link_finds_the_autopilot_and_takes_its_sysid():
             try:
                 data, _ = peer.recvfrom(2048)
                 heard.extend(Codec(42, 1).decode(data))
-            except OSError:
+            except OSError:  # nothing from the bridge within the timeout: keep announcing
                 pass
-            time.sleep(0.05)
+            time.sleep(0.05)  # the vehicle's heartbeat rate, not a wait for a result
 
     th = threading.Thread(target=vehicle, daemon=True)
     th.start()

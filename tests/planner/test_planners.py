@@ -8,12 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+import shapely
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import planner
 from planner import NoPathError, Obstacle, PlannerConfig, Scenario, ScenarioError, _kernels, plan
 from planner.scenario import point_prism_distance
+from planner.sections import inflate
 from tests.conftest import needs_manhattan
 
 PLANNERS = ("blovl2d", "blovl3d", "vg2d")
@@ -190,7 +192,7 @@ box = st.tuples(st.floats(30, 370), st.floats(-120, 120), st.floats(5, 60), st.f
                 st.floats(5, 120))
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(box, min_size=1, max_size=14), st.floats(0, 5), st.sampled_from(PLANNERS))
 def test_random_scenarios_are_planned_collision_free(boxes, clearance, name):
     obs = tuple(Obstacle(id=i, footprint=[[x, y], [x + w, y], [x + w, y + h], [x, y + h]],
@@ -199,12 +201,33 @@ def test_random_scenarios_are_planned_collision_free(boxes, clearance, name):
         s = Scenario(start=[0, 0, 20], target=[400, 10, 60], obstacles=obs, clearance=clearance,
                      min_alt=5, max_alt=200)
     except ScenarioError:
-        return  # an endpoint inside an obstacle: not a valid scenario
+        assume(False)  # an endpoint inside an obstacle: not a valid scenario
     try:
         p = plan(s, PlannerConfig(planner=name))
-    except NoPathError:
+    except NoPathError as exc:
+        if name == "blovl3d":
+            # every box can be overflown (tops <= 125 m, max_alt 200 m): only an endpoint in
+            # the planner's mitred margin round a corner stops it, and it must say so
+            assert "outline the planner keeps clear of" in str(exc), exc
+        else:
+            # walls: the 2D problem has no path exactly when the endpoints are apart
+            assert not _walls_connect(s), exc
         return
     check_plan(s, p)
+    if name != "blovl3d":
+        assert _walls_connect(s)
+
+
+def _walls_connect(s: Scenario) -> bool:
+    """Independent of the planners: whether start and target lie in one piece of the plane
+    outside the inflated footprints of the obstacles the 2D path's altitudes reach."""
+    z_lo, z_hi = sorted((s.start[2], s.target[2]))
+    prisms = inflate(s.obstacles, s.clearance + PlannerConfig().margin_m)
+    walls = [g for g, b, t in zip(prisms.polygons, prisms.base, prisms.top)
+             if t > z_lo and b < z_hi]
+    free = shapely.box(-1e4, -1e4, 1e4, 1e4).difference(shapely.union_all(walls))
+    a, b = shapely.Point(s.start[:2]), shapely.Point(s.target[:2])
+    return any(part.contains(a) and part.contains(b) for part in shapely.get_parts(free))
 
 
 @pytest.mark.parametrize("path", MISSIONS, ids=[p.stem for p in MISSIONS])

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from planner import NoPathError
@@ -85,30 +85,32 @@ polys = st.lists(st.tuples(st.floats(5, 190), st.floats(-60, 60), st.floats(2, 3
                  min_size=1, max_size=12)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(polys)
 def test_exact_path_is_free_and_no_longer_than_blovl(boxes):
     shapes = [sq(x, y, x + w, y + h) for x, y, w, h in boxes]
     s, t = np.array([0.0, 0.0]), np.array([200.0, 3.0])
     union = shapely.union_all(shapes)
-    if union.contains(shapely.Point(s)) or union.contains(shapely.Point(t)) or \
-            union.distance(shapely.Point(s)) < 1e-3 or union.distance(shapely.Point(t)) < 1e-3:
-        return
+    assume(union.distance(shapely.Point(s)) >= 1e-3 and union.distance(shapely.Point(t)) >= 1e-3)
+    free = shapely.get_parts(shapely.box(-1e4, -1e4, 1e4, 1e4).difference(union))
+    apart = not any(p.contains(shapely.Point(s)) and p.contains(shapely.Point(t)) for p in free)
+    world = PlaneWorld(shapes)
     try:
-        exact = shortest_path(shapes, s, t)
+        exact = world.exact(s, t)
     except NoPathError:
+        assert apart  # no path only where the obstacles wall s off from t
         return
     assert path_is_free(exact, shapes)
     assert path_length(exact) == pytest.approx(float(np.linalg.norm(np.diff(exact, axis=0),
                                                                     axis=1).sum()))
-    world = PlaneWorld(shapes)
-    try:
-        b = world.blovl(s, t)
-    except NoPathError:
-        return
+    b = world.blovl(s, t)  # a path exists, and BLOVL finds one
     assert b[0].tolist() == s.tolist() and b[-1].tolist() == t.tolist()
     assert path_is_free(b, shapes)
     assert path_length(b) >= path_length(exact) - 1e-6
+    # Round the union the path may not run along the seam where two boxes touch (a corridor of
+    # width zero, as the visibility test allows), so it is never shorter.
+    if not apart:
+        assert path_length(shortest_path(shapes, s, t)) >= path_length(exact) - 1e-6
 
 
 def figure2_world(extension):
@@ -185,3 +187,22 @@ def test_numpy_graph_built_in_blocks_is_the_same_graph(monkeypatch):
     assert np.array_equal(whole.nodes, blocks.nodes)
     assert np.allclose(whole.dist, blocks.dist)
     assert np.isfinite(whole.dist).sum() > len(whole.nodes)  # there are edges
+
+
+@pytest.mark.parametrize("jit", [True, False], ids=["kernels", "numpy"])
+@pytest.mark.parametrize("shapes", [
+    [sq(0, 0, 10, 10)] * 3,                      # duplicated obstacles (OSM has them)
+    [sq(0, 0, 10, 10), sq(0, 0, 5, 5)],          # nested, sharing a corner
+    [sq(0, 0, 10, 10), sq(10, 0, 20, 10)],       # row houses sharing a wall
+    [sq(0, 0, 10, 10), sq(4, -3, 14, 6)],        # overlapping
+], ids=["duplicates", "nested", "shared-wall", "overlapping"])
+def test_touching_groups_bend_at_the_corners_of_their_union(shapes, jit, monkeypatch):
+    """A group of touching sections is planned round as its union would be: the same length."""
+    monkeypatch.setattr(vis, "USE_JIT", jit)
+    s, t = np.array([-10.0, 4.0]), np.array([30.0, 5.0])
+    union = shapely.union_all(shapes)
+    want = path_length(shortest_path([union], s, t))
+    w = PlaneWorld(shapes)
+    for path in (w.exact(s, t), w.blovl(s, t)):
+        assert path_length(path) == pytest.approx(want, abs=1e-9)
+        assert path_is_free(path, shapes)

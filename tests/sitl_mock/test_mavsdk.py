@@ -24,7 +24,6 @@ from .procs import free_udp_port, running_mock
 
 pytestmark = pytest.mark.network
 
-mavsdk = pytest.importorskip("mavsdk")
 from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
 from mavsdk.plugins.action import Action, ActionError
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawError
