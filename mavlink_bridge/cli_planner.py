@@ -104,6 +104,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     out = _writable(args.json_out, "--json") if args.json_out else None
     results: dict = {"machine": benchmark.machine_info()}
+    print(benchmark.format_machine(results["machine"]))
     if args.suite in ("table2", "all"):
         t2 = benchmark.table2(sizes=args.sizes, runs=args.runs, seed=args.seed, kind=args.kind)
         results["table2"] = t2

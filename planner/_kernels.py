@@ -44,6 +44,10 @@ AVAILABLE = njit is not None
 TOL_M = 1e-7
 TOL_SIN = 1e-10
 
+#: "No vertex" for a segment end, typed int64 (a literal -1 would compile the helpers that take
+#: it once more, for that constant).
+_NO_VERTEX = np.int64(-1)
+
 
 #: Whether compiled code is kept on disk between runs (False when numba finds no writable
 #: cache directory: then every process compiles again).
@@ -203,7 +207,7 @@ def entered(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pb
     if len(rstart) == 0:
         return hits[:0]
     _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, ax, ay, bx, by,
-                 -1, -1, hits)
+                 _NO_VERTEX, _NO_VERTEX, hits)
     return hits
 
 
@@ -291,12 +295,28 @@ def _find(parent, i):
 
 
 @_jit
+def _stable_argsort(keys):
+    """Indices that sort ``keys`` (ties kept in index order): an insertion sort, which numba
+    compiles in a fraction of the time of np.argsort; the inputs are a few hundred keys."""
+    n = len(keys)
+    order = np.arange(n)
+    for i in range(1, n):
+        j = i
+        cur = order[i]
+        while j > 0 and keys[order[j - 1]] > keys[cur]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = cur
+    return order
+
+
+@_jit
 def touch_components(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, tol):
     """Component label of each ring under 'overlaps or comes within tol', transitively. Labels
     are numbered in the order of each component's lowest ring."""
     n = len(rstart)
     parent = np.arange(n)
-    order = np.argsort(pbox[:, 0])
+    order = _stable_argsort(pbox[:, 0])
     # sweep along x over the bounding boxes
     for a in range(n):
         r = order[a]
@@ -336,7 +356,7 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
     is no path."""
     none = np.zeros(0, dtype=np.bool_)
     if not _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                        sx, sy, tx, ty, -1, -1, none):
+                        sx, sy, tx, ty, _NO_VERTEX, _NO_VERTEX, none):
         return np.full(1, -2, dtype=np.int64)
     k = len(nodes)
     # positions 0..k-1 are the nodes, k is the target; the start is expanded first, by hand
@@ -359,7 +379,7 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
             continue
         if _tangent(verts, nxt, prv, v, sx, sy) and not _one_segment(
                 verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                sx, sy, x, y, -1, v, none):
+                sx, sy, x, y, _NO_VERTEX, v, none):
             g[q] = math.hypot(x - sx, y - sy)
             f[q] = g[q] + h[q]
     while True:
@@ -398,7 +418,7 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
             if to_t[u] == 0:
                 sees = _tangent(verts, nxt, prv, vu, tx, ty) and not _one_segment(
                     verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                    tx, ty, xu, yu, -1, vu, none)
+                    tx, ty, xu, yu, _NO_VERTEX, vu, none)
                 to_t[u] = 1 if sees else 2
             if to_t[u] == 1:
                 g[k] = g[u] + h[u]
@@ -625,6 +645,7 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
     ox = o[0]
     oy = o[1]
     gn = math.hypot(g[0], g[1])
+    rot_t = np.ascontiguousarray(rot.T)
     full = np.zeros(n, dtype=np.bool_)
     part = np.zeros(n, dtype=np.bool_)
     total = 0
@@ -655,10 +676,21 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
             src[nr] = i
             nr += 1
     counts = offsets[1:] - offsets[:-1]
-    cand = np.nonzero(part & convex)[0]
-    cand = cand[np.argsort(counts[cand], kind="mergesort")]
-    qr = np.empty((counts.max() if n else 0, 2))
-    out = np.empty((3 * (counts.max() if n else 0), 2))
+    n_cand = 0
+    most = 0
+    for i in range(n):
+        if part[i] and convex[i]:
+            n_cand += 1
+            most = max(most, counts[i])
+    cand = np.empty(n_cand, dtype=np.int64)
+    c = 0
+    for i in range(n):
+        if part[i] and convex[i]:
+            cand[c] = i
+            c += 1
+    cand = cand[_stable_argsort(counts[cand])]
+    qr = np.empty((most, 2))
+    out = np.empty((3 * most, 2))
     for i in cand:
         lo = (base[i] - o[2]) / gn
         hi = (top[i] - o[2]) / gn
@@ -688,10 +720,16 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
         for a in range(c):
             # back to ground axes (rot is orthogonal: its inverse is its transpose), then into
             # the plane
-            x, y = _times(out[a, 0], out[a, 1], rot.T)
+            x, y = _times(out[a, 0], out[a, 1], rot_t)
             coords[nv, 0], coords[nv, 1] = _times(x, y, m)
             ring[nv] = nr
             nv += 1
         src[nr] = i
         nr += 1
-    return coords[:nv], ring[:nv], src[:nr], np.nonzero(part & ~convex)[0]
+    rest = np.empty(n, dtype=np.int64)
+    nrest = 0
+    for i in range(n):
+        if part[i] and not convex[i]:
+            rest[nrest] = i
+            nrest += 1
+    return coords[:nv], ring[:nv], src[:nr], rest[:nrest]

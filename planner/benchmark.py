@@ -27,7 +27,8 @@ from .config import PlannerConfig
 from .errors import PlanningError
 from .generate import random_scenario
 
-__all__ = ["PAPER_TABLE2", "city", "format_city", "format_table2", "machine_info", "table2"]
+__all__ = ["PAPER_TABLE2", "city", "format_city", "format_machine", "format_table2", "machine_info",
+           "reference_loop_ms", "table2"]
 
 #: The paper's Table 2: obstacles -> ((2D min, max, ave), (3D min, max, ave)) in seconds.
 PAPER_TABLE2: dict[int, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
@@ -41,8 +42,22 @@ PAPER_TABLE2: dict[int, tuple[tuple[float, float, float], tuple[float, float, fl
 }
 
 
+def reference_loop_ms(repeats: int = 5) -> float:
+    """Median milliseconds of a fixed pure-Python loop (a million additions): how fast this
+    machine runs Python at the moment, so that figures from different machines, or from the same
+    shared machine on different days, can be compared (most of a plan's time is Python)."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        x = 0
+        for i in range(1_000_000):
+            x += i
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
 def machine_info() -> dict:
-    """What the figures were measured on."""
+    """What the figures were measured on, and how fast it ran Python (reference_loop_ms)."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -52,7 +67,13 @@ def machine_info() -> dict:
     except OSError:
         pass
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform()}
+            "platform": platform.platform(), "reference_loop_ms": reference_loop_ms()}
+
+
+def format_machine(info: dict) -> str:
+    return (f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}; "
+            f"reference loop (a million Python additions) {info['reference_loop_ms']:.0f} ms, "
+            f"median of 5 (a slower machine gives more)")
 
 
 def _summary(values: Sequence[float]) -> dict:

@@ -117,7 +117,7 @@ class RingSet:
             n_rings = int(ring_idx.max()) + 1 if len(ring_idx) else 0
         if _kernels.AVAILABLE and USE_JIT and len(coords):
             verts, owner, nxt, prv, eo, ei, elen, ebox, pbox, convex = _kernels.ring_arrays(
-                np.ascontiguousarray(coords), ring_idx, n_rings)
+                np.require(coords, requirements=("C", "W")), ring_idx, n_rings)
             rs = cls(verts=verts, nxt=nxt, prv=prv, owner=owner, n_rings=n_rings, convex=convex,
                      eo=eo, ei=ei, elen=elen, ebox=ebox, pbox=pbox)
             if polygons is not None:

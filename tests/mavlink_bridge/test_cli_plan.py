@@ -128,7 +128,9 @@ def test_bench_table2_prints_the_paper_and_writes_json(tmp_path, capsys):
     assert main(["bench", "--sizes", "20", "--runs", "2", "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "Table 2" in text and "paper 2D ave" in text
+    assert "reference loop" in text
     data = json.loads(out.read_text())
+    assert data["machine"]["reference_loop_ms"] > 0
     row = data["table2"]["rows"][0]
     assert row["obstacles"] == 20
     for name in ("blovl2d", "blovl3d"):
