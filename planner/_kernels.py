@@ -443,6 +443,27 @@ def _cone(eo, ei, k):
 
 
 @_jit
+def _group_index(labels):
+    """The rings of each group, in increasing order: group g holds rings
+    members[first[g]:first[g + 1]]."""
+    nr = len(labels)
+    ng = 0
+    for q in range(nr):
+        ng = max(ng, labels[q] + 1)
+    first = np.zeros(ng + 1, dtype=np.int64)
+    for q in range(nr):
+        first[labels[q] + 1] += 1
+    for g in range(ng):
+        first[g + 1] += first[g]
+    fill = first[:-1].copy()
+    members = np.empty(nr, dtype=np.int64)
+    for q in range(nr):
+        members[fill[labels[q]]] = q
+        fill[labels[q]] += 1
+    return first, members
+
+
+@_jit
 def union_corner(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, labels,
                  v, tol):
     """Whether vertex v is a convex corner of the union of its group (``labels``: the group of
@@ -453,19 +474,30 @@ def union_corner(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, ren
     nested obstacles), all their interior angles there form one piece of less than 180 degrees;
     of such a shared corner only the copy in the lowest-numbered ring counts.
     """
+    first, members = _group_index(labels)
+    return _union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, first,
+                         members, v, tol)
+
+
+@_jit
+def _union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, first, members,
+                  v, tol):
+    """union_corner with the group index made (_group_index)."""
     if not convex[v]:
         return False
     r = owner[v]
     x = verts[v, 0]
     y = verts[v, 1]
     a0, w0 = _cone(eo, ei, v)
-    nr = len(rstart)
-    starts = np.empty(nr)
-    widths = np.empty(nr)
+    g = labels[r]
+    nq = first[g + 1] - first[g]
+    starts = np.empty(nq)
+    widths = np.empty(nq)
     n = 0
     twin = False
-    for q in range(nr):
-        if q == r or labels[q] != labels[r]:
+    for qi in range(first[g], first[g + 1]):
+        q = members[qi]
+        if q == r:
             continue
         if x < pbox[q, 0] - tol or x > pbox[q, 2] + tol or y < pbox[q, 1] - tol or \
                 y > pbox[q, 3] + tol:
@@ -514,17 +546,62 @@ def group_corners(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
                   tol):
     """Bool (n,): union_corner for every vertex (a vertex alone in its group: its convexity)."""
     n = len(verts)
-    size = np.zeros(len(rstart) + 1, dtype=np.int64)
-    for q in range(len(rstart)):
-        size[labels[q]] += 1
+    first, members = _group_index(labels)
     out = np.empty(n, dtype=np.bool_)
     for v in range(n):
-        if size[labels[owner[v]]] == 1:
+        g = labels[owner[v]]
+        if first[g + 1] - first[g] == 1:
             out[v] = convex[v]
         else:
-            out[v] = union_corner(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart,
-                                  rend, pbox, labels, v, tol)
+            out[v] = _union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels,
+                                   first, members, v, tol)
     return out
+
+
+@_jit
+def subset_rings(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, rings):
+    """RingSet.subset: the rings listed (increasing), renumbered 0..len-1, with their vertex
+    arrays and the ring start/end of each, in the order of the kernel arguments."""
+    m = len(rings)
+    nv = 0
+    for a in range(m):
+        nv += rend[rings[a]] - rstart[rings[a]]
+    v2 = np.empty((nv, 2))
+    n2 = np.empty(nv, dtype=np.int64)
+    p2 = np.empty(nv, dtype=np.int64)
+    o2 = np.empty(nv, dtype=np.int64)
+    eo2 = np.empty((nv, 2))
+    ei2 = np.empty((nv, 2))
+    el2 = np.empty(nv)
+    cv2 = np.empty(nv, dtype=np.bool_)
+    eb2 = np.empty((nv, 4))
+    rs2 = np.empty(m, dtype=np.int64)
+    re2 = np.empty(m, dtype=np.int64)
+    pb2 = np.empty((m, 4))
+    q = 0
+    for a in range(m):
+        r = rings[a]
+        shift = q - rstart[r]
+        rs2[a] = q
+        for k in range(rstart[r], rend[r]):
+            v2[q, 0] = verts[k, 0]
+            v2[q, 1] = verts[k, 1]
+            n2[q] = nxt[k] + shift
+            p2[q] = prv[k] + shift
+            o2[q] = a
+            eo2[q, 0] = eo[k, 0]
+            eo2[q, 1] = eo[k, 1]
+            ei2[q, 0] = ei[k, 0]
+            ei2[q, 1] = ei[k, 1]
+            el2[q] = elen[k]
+            cv2[q] = convex[k]
+            for c in range(4):
+                eb2[q, c] = ebox[k, c]
+            q += 1
+        re2[a] = q
+        for c in range(4):
+            pb2[a, c] = pbox[r, c]
+    return v2, n2, p2, o2, eo2, ei2, el2, cv2, eb2, rs2, re2, pb2
 
 
 @_jit

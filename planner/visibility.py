@@ -201,6 +201,15 @@ class RingSet:
     def subset(self, rings: np.ndarray) -> RingSet:
         """The rings listed (renumbered 0..len-1 in the order given, which must be increasing)."""
         rings = np.asarray(rings, dtype=np.int64)
+        if _kernels.AVAILABLE and USE_JIT:
+            args = _kernels.subset_rings(*self.kernel_args(), rings)
+            verts, nxt, prv, owner, eo, ei, elen, convex, ebox, _, _, pbox = args
+            out = RingSet(verts=verts, nxt=nxt, prv=prv, owner=owner, n_rings=len(rings),
+                          convex=convex, eo=eo, ei=ei, elen=elen, ebox=ebox, pbox=pbox)
+            out._cache["kernel"] = args
+            if "polygons" in self._cache:
+                out._cache["polygons"] = self._cache["polygons"][rings]
+            return out
         mask = np.zeros(self.n_rings, dtype=bool)
         mask[rings] = True
         keep = mask[self.owner]
@@ -708,16 +717,21 @@ class PlaneWorld:
             _, v = _blocking(self.atoms, s[None], t[None], None, None)
             hit = np.unique(self.atoms.owner[v])
         if self.extension == "touching" and len(hit):
-            hit = np.unique(self.labels[hit])
-        return frozenset(int(h) for h in hit)
+            hit = self.labels[hit]
+        return frozenset(hit.tolist())
 
     def o_bl(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
         """The sections in Core's O_BL for the base line s -> t (indices into ``sections``)."""
         hit = self.crossed(np.asarray(s, dtype=float), np.asarray(t, dtype=float))
         if self.extension == "touching":
-            return np.nonzero(np.isin(self.labels, list(hit)))[0] if hit else \
-                np.zeros(0, dtype=np.int64)
+            return np.nonzero(self._in_groups(hit))[0]
         return np.array(sorted(hit), dtype=np.int64)
+
+    def _in_groups(self, groups) -> np.ndarray:
+        """Bool per section: whether its group is one of ``groups``."""
+        chosen = np.zeros(len(self._group_sizes), dtype=bool)
+        chosen[list(groups)] = True
+        return chosen[self.labels]
 
     @cached_property
     def _group_sizes(self) -> np.ndarray:
@@ -778,7 +792,7 @@ class PlaneWorld:
                 small = [m for m in order if sizes[m] <= limit]
                 parts, masks = [], []
                 if small:
-                    keep = np.isin(self.labels, small)
+                    keep = self._in_groups(small)
                     parts.append(self.atoms.subset(np.nonzero(keep)[0]))
                     masks.append(self._small_group_nodes[keep[self.atoms.owner]])
                 for m in order:

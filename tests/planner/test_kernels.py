@@ -171,6 +171,19 @@ def test_ring_arrays_agree(monkeypatch):
         assert np.array_equal(getattr(compiled, name), getattr(reference, name)), name
     assert compiled.n_rings == reference.n_rings
 
+    # RingSet.subset, including a ring with no vertices and the kernel arguments it carries
+    rings = np.array([0, 2, 3, 17, 29, 30])
+    monkeypatch.setattr(vis, "USE_JIT", True)
+    sub = compiled.subset(rings)
+    monkeypatch.setattr(vis, "USE_JIT", False)
+    ref = reference.subset(rings)
+    for name in ("verts", "nxt", "prv", "owner", "convex", "eo", "ei", "elen", "ebox", "pbox"):
+        assert np.array_equal(getattr(sub, name), getattr(ref, name)), name
+    assert sub.n_rings == ref.n_rings == len(rings)
+    ref._cache.pop("kernel", None)
+    for a, b in zip(sub.kernel_args(), ref.kernel_args(), strict=True):
+        assert np.array_equal(a, b)
+
 
 @pytest.mark.parametrize("kind", ["paper", "rotated", "convex", "city"])
 def test_cross_sections_agree(kind, monkeypatch):
