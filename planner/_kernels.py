@@ -464,25 +464,17 @@ def _group_index(labels):
 
 
 @_jit
-def union_corner(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, labels,
+def union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, first, members,
                  v, tol):
     """Whether vertex v is a convex corner of the union of its group (``labels``: the group of
-    each ring), so a place where a shortest path may bend.
+    each ring; ``first``/``members``: the rings of each group, from _group_index), so a place
+    where a shortest path may bend.
 
     It is when v is convex in its own ring, lies inside no other ring of the group and on no
     other ring's edge, and where other rings have a vertex at the same point (duplicated or
     nested obstacles), all their interior angles there form one piece of less than 180 degrees;
     of such a shared corner only the copy in the lowest-numbered ring counts.
     """
-    first, members = _group_index(labels)
-    return _union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, first,
-                         members, v, tol)
-
-
-@_jit
-def _union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, first, members,
-                  v, tol):
-    """union_corner with the group index made (_group_index)."""
     if not convex[v]:
         return False
     r = owner[v]
@@ -553,8 +545,8 @@ def group_corners(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
         if first[g + 1] - first[g] == 1:
             out[v] = convex[v]
         else:
-            out[v] = _union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels,
-                                   first, members, v, tol)
+            out[v] = union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels,
+                                  first, members, v, tol)
     return out
 
 

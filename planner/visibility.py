@@ -749,6 +749,10 @@ class PlaneWorld:
             return _kernels.group_corners(*atoms.kernel_args(), self.labels, TOL_M)
         ok = atoms.convex.copy()
         polys = atoms.polygons
+        rstart, rend, pbox = atoms.kernel_args()[9:12]
+        # the rings of each group, as _kernels._group_index gives them
+        first = np.concatenate([[0], np.cumsum(sizes)])
+        members = np.argsort(self.labels, kind="stable")
         for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
             idx = np.nonzero(self.labels == group)[0]
             vs = np.nonzero(np.isin(atoms.owner, idx) & ok)[0]
@@ -757,7 +761,9 @@ class PlaneWorld:
             near[idx[None, :] == atoms.owner[vs][:, None]] = False
             # the few vertices on or in another section: the same test as the kernels, in Python
             for v in vs[near.any(axis=1)]:
-                ok[v] = _kernels.union_corner(*atoms.kernel_args(), self.labels, int(v), TOL_M)
+                ok[v] = _kernels.union_corner(atoms.verts, atoms.eo, atoms.ei, atoms.convex,
+                                              rstart, rend, pbox, atoms.nxt, atoms.owner,
+                                              self.labels, first, members, int(v), TOL_M)
         return ok
 
     def _merged(self, group: int) -> RingSet:

@@ -37,6 +37,17 @@ def test_stable_argsort_is_numpys_stable_argsort(keys):
                                   np.argsort(keys, kind="stable"))
 
 
+@settings(deadline=None)
+@given(st.lists(st.integers(0, 5), max_size=30))
+def test_group_index_lists_each_groups_rings_in_order(labels):
+    labels = np.array(labels, dtype=np.int64)
+    first, members = _kernels._group_index(labels)
+    groups = int(labels.max()) + 1 if len(labels) else 0
+    assert len(first) == groups + 1
+    for g in range(groups):
+        np.testing.assert_array_equal(members[first[g]:first[g + 1]], np.nonzero(labels == g)[0])
+
+
 def _obstacles(draw_seed: int) -> list[shapely.Polygon]:
     """Boxes on a 10 m grid (so that many share walls and corners), some rotated, non-convex or
     with collinear vertices."""
