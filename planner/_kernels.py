@@ -435,6 +435,74 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
 
 
 @_jit
+def core_chain(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, labels,
+               first, members, alt_ok, corner, sx, sy, tx, ty):
+    """Core (Algorithm 1) under the touching rule, in one call: the groups (``labels``, with
+    ``first``/``members`` from _group_index) that the base line s -> t enters make O_BL; A*
+    (shortest_path) among O_BL's rings only. The nodes are the vertices allowed by ``alt_ok``
+    that are convex corners of their group's union (union_corner), found when first needed and
+    kept in ``corner`` (per vertex: 0 not yet known, 1 a corner, 2 not).
+
+    Returns (the path's vertices as indices into these rings, [-2] when the base line enters
+    nothing or [-1] when there is no path; the number of groups in O_BL)."""
+    hits = entered(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                   sx, sy, tx, ty)
+    nr = len(rstart)
+    ng = 0
+    for r in range(nr):
+        ng = max(ng, labels[r] + 1)
+    group_hit = np.zeros(ng, dtype=np.bool_)
+    n_groups = 0
+    for r in range(nr):
+        if hits[r] and not group_hit[labels[r]]:
+            group_hit[labels[r]] = True
+            n_groups += 1
+    if n_groups == 0:
+        return np.full(1, -2, dtype=np.int64), 0
+    m = 0
+    for r in range(nr):
+        if group_hit[labels[r]]:
+            m += 1
+    rings = np.empty(m, dtype=np.int64)
+    m = 0
+    for r in range(nr):
+        if group_hit[labels[r]]:
+            rings[m] = r
+            m += 1
+    v2, n2, p2, o2, eo2, ei2, el2, cv2, eb2, rs2, re2, pb2 = subset_rings(
+        verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, rings)
+    # the subset's vertex q is vertex source[q] of these rings
+    source = np.empty(len(v2), dtype=np.int64)
+    nodes = np.empty(len(v2), dtype=np.int64)
+    q = 0
+    k = 0
+    for a in range(m):
+        for v in range(rstart[rings[a]], rend[rings[a]]):
+            source[q] = v
+            if alt_ok[v]:
+                if corner[v] == 0:
+                    g = labels[owner[v]]
+                    if first[g + 1] - first[g] == 1:
+                        ok = convex[v]
+                    else:
+                        ok = union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner,
+                                          labels, first, members, v, TOL_M)
+                    corner[v] = 1 if ok else 2
+                if corner[v] == 1:
+                    nodes[k] = q
+                    k += 1
+            q += 1
+    chain = shortest_path(v2, n2, p2, o2, eo2, ei2, el2, cv2, eb2, rs2, re2, pb2, nodes[:k],
+                          sx, sy, tx, ty)
+    if chain[0] < 0:
+        return chain, n_groups
+    out = np.empty(len(chain), dtype=np.int64)
+    for i in range(len(chain)):
+        out[i] = source[nodes[chain[i]]]
+    return out, n_groups
+
+
+@_jit
 def _cone(eo, ei, k):
     """The obstacle's interior angle at vertex k: the direction of its next edge (radians) and
     the angle from there counter-clockwise to its previous edge."""

@@ -750,9 +750,7 @@ class PlaneWorld:
         ok = atoms.convex.copy()
         polys = atoms.polygons
         rstart, rend, pbox = atoms.kernel_args()[9:12]
-        # the rings of each group, as _kernels._group_index gives them
-        first = np.concatenate([[0], np.cumsum(sizes)])
-        members = np.argsort(self.labels, kind="stable")
+        first, members = self._group_index
         for group in np.nonzero((sizes > 1) & (sizes <= _small_group_limit()))[0]:
             idx = np.nonzero(self.labels == group)[0]
             vs = np.nonzero(np.isin(atoms.owner, idx) & ok)[0]
@@ -830,6 +828,18 @@ class PlaneWorld:
         if cached is not None:
             return cached
         self.core_calls += 1
+        if self.extension == "touching" and _kernels.AVAILABLE and USE_JIT:
+            # the same steps (crossed, _graph, _graph_path) in one compiled call
+            first, members, alt_ok, corner = self._core_state
+            chain, n_groups = _kernels.core_chain(*self.atoms.kernel_args(), self.labels, first,
+                                                  members, alt_ok, corner, float(s[0]),
+                                                  float(s[1]), float(t[0]), float(t[1]))
+            if chain[0] == -1:
+                raise NoPathError(self._core_failure(s, t, n_groups))
+            p = np.stack([s, t]) if chain[0] == -2 else \
+                np.concatenate([s[None], self.atoms.verts[chain], t[None]])
+            self._core_cache[key] = p
+            return p
         hit = self.crossed(s, t)
         if not hit:
             p = np.stack([s, t])
@@ -838,11 +848,31 @@ class PlaneWorld:
         g = self._graph(hit)
         p = _graph_path(g, s, t)
         if p is None:
-            raise NoPathError(f"Core: no path from {_pt(s)} to "
-                              f"{_pt(t)} around the {len(hit)} obstacle group(s) "
-                              f"on the base line (target enclosed or start boxed in)")
+            raise NoPathError(self._core_failure(s, t, len(hit)))
         self._core_cache[key] = p
         return p
+
+    @staticmethod
+    def _core_failure(s: np.ndarray, t: np.ndarray, n_hit: int) -> str:
+        return (f"Core: no path from {_pt(s)} to {_pt(t)} around the {n_hit} obstacle group(s) "
+                f"on the base line (target enclosed or start boxed in)")
+
+    @cached_property
+    def _core_state(self) -> tuple:
+        """What _kernels.core_chain keeps for this plane: the rings of each group, the vertices
+        inside the altitude band, and which are corners of their group's union (filled in as
+        Core reaches them)."""
+        first, members = self._group_index
+        n = len(self.atoms)
+        alt_ok = self.node_ok(self.atoms.verts) if self.node_ok is not None and n else \
+            np.ones(n, dtype=bool)
+        return first, members, np.ascontiguousarray(alt_ok, dtype=bool), np.zeros(n, np.int8)
+
+    @cached_property
+    def _group_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rings of each group, as _kernels._group_index gives them."""
+        first = np.concatenate([[0], np.cumsum(self._group_sizes)]).astype(np.int64)
+        return first, np.argsort(self.labels, kind="stable").astype(np.int64)
 
     def blovl(self, s: np.ndarray, t: np.ndarray, *, max_iterations: int = 200,
               max_core_calls: int = 200, bound: float = np.inf) -> np.ndarray:

@@ -132,13 +132,22 @@ def test_groups_nodes_and_core_agree(seed):
                 length = float(np.sum(np.hypot(*np.diff(w.exact(s, t), axis=0).T)))
             except vis.NoPathError:
                 length = None
-            worlds.append((_partition(labels), nodes, crossed, length))
+            # Core (one compiled call with the kernels), with a band that removes some nodes
+            band = PlaneWorld(polys, node_ok=lambda uv: uv[:, 1] < 75.0)
+            try:
+                core = band.core(s, t)
+            except vis.NoPathError:
+                core = None
+            worlds.append((_partition(labels), nodes, crossed, length, core))
         finally:
             vis.USE_JIT = True
-    (p1, n1, c1, l1), (p2, n2, c2, l2) = worlds
+    (p1, n1, c1, l1, k1), (p2, n2, c2, l2, k2) = worlds
     assert p1 == p2
     assert np.array_equal(n1, n2)
     assert np.array_equal(c1, c2)
+    assert (k1 is None) == (k2 is None)
+    if k1 is not None:
+        np.testing.assert_allclose(k1, k2, atol=1e-9)
     assert (l1 is None) == (l2 is None)
     if l1 is not None:
         assert l1 == pytest.approx(l2, abs=1e-6)
