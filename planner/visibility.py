@@ -870,7 +870,9 @@ class PlaneWorld:
 
     @cached_property
     def _group_index(self) -> tuple[np.ndarray, np.ndarray]:
-        """The rings of each group, as _kernels._group_index gives them."""
+        """The rings of each group (see _kernels._group_index)."""
+        if _kernels.AVAILABLE and USE_JIT:
+            return _kernels._group_index(self.labels)
         first = np.concatenate([[0], np.cumsum(self._group_sizes)]).astype(np.int64)
         return first, np.argsort(self.labels, kind="stable").astype(np.int64)
 
