@@ -194,7 +194,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
         w3[0] = p
         w3[-1] = target
         nxt = w3[1]
-        revisit = any(np.allclose(nxt, q, atol=1e-6, rtol=0) for q in ps)
+        revisit = bool(np.any(np.all(np.abs(np.array(ps) - nxt) <= 1e-6, axis=1)))
         if revisit or k == config.max_iterations - 1:
             guard = ("revisited a waypoint" if revisit else
                      f"{config.max_iterations} iterations") + \
