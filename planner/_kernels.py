@@ -8,6 +8,7 @@ the same tolerances and in the same order of cases, as the numpy code they repla
 - ``blocked`` / ``entered``: whether segments enter an obstacle (visibility) and which obstacles
   the base line enters (Core's O_BL);
 - ``shortest_path``: A* in the reduced visibility graph, testing only the edges it reaches;
+- ``core_chain``: Core under the touching rule in one call (O_BL, its rings, the nodes, A*);
 - ``touch_components`` / ``group_corners``: groups of touching obstacles, and which vertices are
   convex corners of their group's union (the nodes);
 - ``ring_arrays``: what :meth:`planner.visibility.RingSet.from_coords` derives;
@@ -16,8 +17,11 @@ the same tolerances and in the same order of cases, as the numpy code they repla
 The numpy code stays as the reference (the tests compare the two) and as the fallback when numba
 is missing or ``BLOVL_NO_JIT=1`` is set (``AVAILABLE`` is then False).
 
-Compiled code is cached on disk (``cache=True``): the first run on a machine compiles for about
-10 s, later runs load it; :func:`planner.warm_up` does either before a plan is timed.
+Compiled code is cached on disk (``cache=True``): the first run on a machine compiles for 10 to
+30 s on a 2-core x86 machine (more on a small ARM board), later runs load it in under a second;
+:func:`planner.warm_up` does either before a plan is timed. Every helper is called with one set
+of argument types (no literal constants, no read-only or transposed arrays), so that each is
+compiled once, and numba's own sorts are not used (they cost seconds of compiling).
 """
 
 from __future__ import annotations
