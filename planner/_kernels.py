@@ -299,28 +299,33 @@ def _find(parent, i):
 
 
 @_jit
-def _stable_argsort(keys):
-    """Indices that sort ``keys`` (ties kept in index order): an insertion sort, which numba
-    compiles in a fraction of the time of np.argsort; the inputs are a few hundred keys."""
+def _counting_order(keys):
+    """Indices that sort the small non-negative integers ``keys``, ties in index order (a
+    counting sort: linear, and quick to compile, unlike numba's np.argsort)."""
     n = len(keys)
-    order = np.arange(n)
-    for i in range(1, n):
-        j = i
-        cur = order[i]
-        while j > 0 and keys[order[j - 1]] > keys[cur]:
-            order[j] = order[j - 1]
-            j -= 1
-        order[j] = cur
+    top = 0
+    for i in range(n):
+        top = max(top, keys[i] + 1)
+    start = np.zeros(top + 1, dtype=np.int64)
+    for i in range(n):
+        start[keys[i] + 1] += 1
+    for k in range(top):
+        start[k + 1] += start[k]
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[start[keys[i]]] = i
+        start[keys[i]] += 1
     return order
 
 
 @_jit
-def touch_components(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, tol):
+def touch_components(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, order,
+                     tol):
     """Component label of each ring under 'overlaps or comes within tol', transitively. Labels
-    are numbered in the order of each component's lowest ring."""
+    are numbered in the order of each component's lowest ring. ``order``: the rings by the low x
+    of their bounding box (np.argsort of pbox[:, 0], made by the caller)."""
     n = len(rstart)
     parent = np.arange(n)
-    order = _stable_argsort(pbox[:, 0])
     # sweep along x over the bounding boxes
     for a in range(n):
         r = order[a]
@@ -452,10 +457,7 @@ def core_chain(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend,
     hits = entered(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
                    sx, sy, tx, ty)
     nr = len(rstart)
-    ng = 0
-    for r in range(nr):
-        ng = max(ng, labels[r] + 1)
-    group_hit = np.zeros(ng, dtype=np.bool_)
+    group_hit = np.zeros(len(first) - 1, dtype=np.bool_)
     n_groups = 0
     for r in range(nr):
         if hits[r] and not group_hit[labels[r]]:
@@ -463,16 +465,13 @@ def core_chain(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend,
             n_groups += 1
     if n_groups == 0:
         return np.full(1, -2, dtype=np.int64), 0
-    m = 0
-    for r in range(nr):
-        if group_hit[labels[r]]:
-            m += 1
-    rings = np.empty(m, dtype=np.int64)
+    rings = np.empty(nr, dtype=np.int64)  # in increasing order, as RingSet.subset takes them
     m = 0
     for r in range(nr):
         if group_hit[labels[r]]:
             rings[m] = r
             m += 1
+    rings = rings[:m]
     v2, n2, p2, o2, eo2, ei2, el2, cv2, eb2, rs2, re2, pb2 = subset_rings(
         verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, rings)
     # the subset's vertex q is vertex source[q] of these rings
@@ -485,13 +484,8 @@ def core_chain(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend,
             source[q] = v
             if alt_ok[v]:
                 if corner[v] == 0:
-                    g = labels[owner[v]]
-                    if first[g + 1] - first[g] == 1:
-                        ok = convex[v]
-                    else:
-                        ok = union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner,
-                                          labels, first, members, v, TOL_M)
-                    corner[v] = 1 if ok else 2
+                    corner[v] = 1 if union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt,
+                                                  owner, labels, first, members, v, TOL_M) else 2
                 if corner[v] == 1:
                     nodes[k] = q
                     k += 1
@@ -518,20 +512,13 @@ def _cone(eo, ei, k):
 def _group_index(labels):
     """The rings of each group, in increasing order: group g holds rings
     members[first[g]:first[g + 1]]."""
-    nr = len(labels)
-    ng = 0
-    for q in range(nr):
-        ng = max(ng, labels[q] + 1)
+    members = _counting_order(labels)
+    ng = labels[members[-1]] + 1 if len(labels) else 0
     first = np.zeros(ng + 1, dtype=np.int64)
-    for q in range(nr):
+    for q in range(len(labels)):
         first[labels[q] + 1] += 1
     for g in range(ng):
         first[g + 1] += first[g]
-    fill = first[:-1].copy()
-    members = np.empty(nr, dtype=np.int64)
-    for q in range(nr):
-        members[fill[labels[q]]] = q
-        fill[labels[q]] += 1
     return first, members
 
 
@@ -550,11 +537,13 @@ def union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, 
     if not convex[v]:
         return False
     r = owner[v]
+    g = labels[r]
+    nq = first[g + 1] - first[g]
+    if nq == 1:
+        return True  # alone in its group: a convex vertex is a corner
     x = verts[v, 0]
     y = verts[v, 1]
     a0, w0 = _cone(eo, ei, v)
-    g = labels[r]
-    nq = first[g + 1] - first[g]
     starts = np.empty(nq)
     widths = np.empty(nq)
     n = 0
@@ -607,18 +596,12 @@ def union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, 
 
 @_jit
 def group_corners(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, labels,
-                  tol):
-    """Bool (n,): union_corner for every vertex (a vertex alone in its group: its convexity)."""
-    n = len(verts)
-    first, members = _group_index(labels)
-    out = np.empty(n, dtype=np.bool_)
-    for v in range(n):
-        g = labels[owner[v]]
-        if first[g + 1] - first[g] == 1:
-            out[v] = convex[v]
-        else:
-            out[v] = union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels,
-                                  first, members, v, tol)
+                  first, members, tol):
+    """Bool (n,): union_corner for every vertex."""
+    out = np.empty(len(verts), dtype=np.bool_)
+    for v in range(len(verts)):
+        out[v] = union_corner(verts, eo, ei, convex, rstart, rend, pbox, nxt, owner, labels, first,
+                              members, v, tol)
     return out
 
 
@@ -829,7 +812,7 @@ def oblique_sections(verts, offsets, base, top, convex, o, g, m, rot):
         if part[i] and convex[i]:
             cand[c] = i
             c += 1
-    cand = cand[_stable_argsort(counts[cand])]
+    cand = cand[_counting_order(counts[cand])]
     qr = np.empty((most, 2))
     out = np.empty((3 * most, 2))
     for i in cand:

@@ -207,20 +207,18 @@ class RingSet:
             out = RingSet(verts=verts, nxt=nxt, prv=prv, owner=owner, n_rings=len(rings),
                           convex=convex, eo=eo, ei=ei, elen=elen, ebox=ebox, pbox=pbox)
             out._cache["kernel"] = args
-            if "polygons" in self._cache:
-                out._cache["polygons"] = self._cache["polygons"][rings]
-            return out
-        mask = np.zeros(self.n_rings, dtype=bool)
-        mask[rings] = True
-        keep = mask[self.owner]
-        newpos = np.cumsum(keep) - 1
-        renum = np.full(self.n_rings, -1, dtype=np.int64)
-        renum[rings] = np.arange(len(rings))
-        out = RingSet(verts=self.verts[keep], nxt=newpos[self.nxt[keep]],
-                      prv=newpos[self.prv[keep]], owner=renum[self.owner[keep]],
-                      n_rings=len(rings), convex=self.convex[keep], eo=self.eo[keep],
-                      ei=self.ei[keep], elen=self.elen[keep], ebox=self.ebox[keep],
-                      pbox=self.pbox[rings])
+        else:
+            mask = np.zeros(self.n_rings, dtype=bool)
+            mask[rings] = True
+            keep = mask[self.owner]
+            newpos = np.cumsum(keep) - 1
+            renum = np.full(self.n_rings, -1, dtype=np.int64)
+            renum[rings] = np.arange(len(rings))
+            out = RingSet(verts=self.verts[keep], nxt=newpos[self.nxt[keep]],
+                          prv=newpos[self.prv[keep]], owner=renum[self.owner[keep]],
+                          n_rings=len(rings), convex=self.convex[keep], eo=self.eo[keep],
+                          ei=self.ei[keep], elen=self.elen[keep], ebox=self.ebox[keep],
+                          pbox=self.pbox[rings])
         if "polygons" in self._cache:
             out._cache["polygons"] = self._cache["polygons"][rings]
         return out
@@ -701,7 +699,8 @@ class PlaneWorld:
         """Group of each section under 'touches or overlaps, transitively'."""
         if self._labels is None:
             if _kernels.AVAILABLE and USE_JIT:
-                self._labels = _kernels.touch_components(*self.atoms.kernel_args(), TOL_M)
+                self._labels = _kernels.touch_components(
+                    *self.atoms.kernel_args(), np.argsort(self.atoms.pbox[:, 0]), TOL_M)
             else:
                 self._labels = _components(self.atoms.polygons, self.atoms.pbox)
         return self._labels
@@ -746,7 +745,8 @@ class PlaneWorld:
         if not len(sizes) or sizes.max() == 1:
             return atoms.convex.copy()
         if _kernels.AVAILABLE and USE_JIT:
-            return _kernels.group_corners(*atoms.kernel_args(), self.labels, TOL_M)
+            return _kernels.group_corners(*atoms.kernel_args(), self.labels, *self._group_index,
+                                          TOL_M)
         ok = atoms.convex.copy()
         polys = atoms.polygons
         rstart, rend, pbox = atoms.kernel_args()[9:12]

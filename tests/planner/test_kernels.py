@@ -29,12 +29,11 @@ def test_tolerances_are_the_same():
     assert _kernels.TOL_SIN == vis.TOL_SIN
 
 
-@settings(deadline=None)  # the first call compiles for this argument type
-@given(st.lists(st.integers(-3, 3), max_size=40))
-def test_stable_argsort_is_numpys_stable_argsort(keys):
-    keys = np.array(keys, dtype=float)
-    np.testing.assert_array_equal(_kernels._stable_argsort(keys),
-                                  np.argsort(keys, kind="stable"))
+@settings(deadline=None)
+@given(st.lists(st.integers(0, 6), max_size=40))
+def test_counting_order_is_numpys_stable_argsort(keys):
+    keys = np.array(keys, dtype=np.int64)
+    np.testing.assert_array_equal(_kernels._counting_order(keys), np.argsort(keys, kind="stable"))
 
 
 @settings(deadline=None)
