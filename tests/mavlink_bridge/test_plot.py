@@ -1,4 +1,4 @@
-"""mavlink_bridge.plot: PNG pictures of scenarios and plans (top view and 3D view)."""
+"""mavlink_bridge.plot: PNG pictures of scenarios, plans and flights (top view and 3D view)."""
 
 from __future__ import annotations
 
@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavlink_bridge.plot import draw_3d_view, draw_top_view, plot_scenario, render_png
+from mavlink_bridge.plot import (draw_3d_view, draw_flight_views, draw_top_view, plot_flight,
+                                 plot_scenario, render_flight_png, render_png)
 from planner.generate import random_scenario
 from planner.io import load_scenario
-from planner.result import Plan
+from planner.result import Plan, path_length
 from planner.scenario import Obstacle, Scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -107,18 +108,15 @@ def test_every_kind_plots(kind, tmp_path):
     _png_size(out.read_bytes())
 
 
-def test_non_convex_footprint_is_filled_only_inside():
+def _top_view_colours(draw):
+    """Draw a top view with ``draw(ax)``, and return a function giving the RGB at an (x, y)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    # An L: the square 0..100 without its corner 50..100 x 50..100.
-    ell = Obstacle(id=1, footprint=[[0, 0], [100, 0], [100, 50], [50, 50], [50, 100], [0, 100]],
-                   base=0, top=80)
-    s = Scenario(start=[-20, -20, 20], target=[120, 120, 20], obstacles=(ell,))
     fig = Figure(figsize=(5, 5), dpi=80)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    draw_top_view(ax, s)
+    draw(ax)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
 
@@ -126,6 +124,15 @@ def test_non_convex_footprint_is_filled_only_inside():
         px, py = ax.transData.transform((x, y))
         return rgba[round(rgba.shape[0] - py), round(px), :3].astype(int)
 
+    return colour
+
+
+def test_non_convex_footprint_is_filled_only_inside():
+    # An L: the square 0..100 without its corner 50..100 x 50..100.
+    ell = Obstacle(id=1, footprint=[[0, 0], [100, 0], [100, 50], [50, 50], [50, 100], [0, 100]],
+                   base=0, top=80)
+    s = Scenario(start=[-20, -20, 20], target=[120, 120, 20], obstacles=(ell,))
+    colour = _top_view_colours(lambda ax: draw_top_view(ax, s))
     # Off the grid lines (multiples of 10 m), which are drawn light grey over the background.
     notch, arm, leg = colour(73, 83), colour(23, 73), colour(73, 23)
     assert np.all(notch >= 250), notch  # the background shows through the cut-away corner
@@ -185,3 +192,136 @@ def test_planes_are_clipped_to_the_scene_and_do_not_stretch_the_views(paper):
             assert xy[:, 0].max() <= top.get_xlim()[1] + 1e-6
     assert limits[True] == limits[False]
     assert limits[True][3][0] == 0.0  # the ground, though the planes reach 3 km below it
+
+
+# -- flights --------------------------------------------------------------------------------------
+
+FINAL = np.array(WAYPOINTS)
+INITIAL = FINAL + np.array([[0.0, 0.0, 0.0]] * 2 + [[80.0, -40.0, 0.0]] * 3 + [[0.0, 0.0, 0.0]])
+POP_UP = Obstacle(id="pop-up-1", footprint=[[600, 640], [680, 640], [680, 720], [600, 720]],
+                  base=0, top=120)
+
+
+def _track(path: np.ndarray, n: int = 60) -> np.ndarray:
+    """A track flown along ``path``, sampled at ``n`` points, with a small weave."""
+    s = np.linspace(0.0, len(path) - 1.0, n)
+    xyz = np.column_stack([np.interp(s, np.arange(len(path)), path[:, k]) for k in range(3)])
+    return xyz + np.column_stack([4.0 * np.sin(s * 7.0), 4.0 * np.cos(s * 5.0), np.zeros(n)])
+
+
+def _views(scenario: Scenario, **keywords):
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    top, ax3 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2, projection="3d")
+    draw_flight_views(top, ax3, scenario, **keywords)
+    return top, ax3
+
+
+def test_plot_flight_writes_a_valid_png(paper, tmp_path):
+    out = tmp_path / "flight.png"
+    plot_flight(out, paper, planned=[INITIAL, FINAL], flown=_track(FINAL),
+                extra_obstacles=[POP_UP], replans=[FINAL[2]])
+    data = out.read_bytes()
+    assert len(data) > 20_000
+    assert _png_size(data) == (16 * 110, round(7.6 * 110))
+    assert data.endswith(b"IEND\xaeB`\x82")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["flight.png"]  # no temporary left
+
+
+def test_the_track_the_pop_ups_the_earlier_plans_and_the_replans_change_the_picture(paper):
+    track = _track(FINAL)
+    pictures = {
+        "final plan": render_flight_png(paper, planned=[FINAL], title="t", dpi=40),
+        "flown": render_flight_png(paper, planned=[FINAL], flown=track, title="t", dpi=40),
+        "pop-up": render_flight_png(paper, planned=[FINAL], extra_obstacles=[POP_UP], title="t",
+                                    dpi=40),
+        "earlier plan": render_flight_png(paper, planned=[INITIAL, FINAL], title="t", dpi=40),
+        "replan point": render_flight_png(paper, planned=[FINAL], replans=[FINAL[3]], title="t",
+                                          dpi=40),
+    }
+    assert len(set(pictures.values())) == len(pictures)
+    assert render_flight_png(paper, planned=[FINAL], flown=track, title="t", dpi=40) == \
+        pictures["flown"]  # deterministic: the comparisons compare drawings
+
+
+def test_no_plan_and_a_track_too_short_to_draw(paper):
+    bare = render_flight_png(paper, planned=[], title="t", dpi=40)
+    assert _png_size(bare) == (640, round(7.6 * 40))
+    assert render_flight_png(paper, planned=[], flown=FINAL[:1], title="t", dpi=40) == bare
+    assert render_flight_png(paper, planned=[], flown=np.zeros((0, 3)), title="t", dpi=40) == bare
+    assert render_flight_png(paper, planned=[], flown=FINAL[:2], title="t", dpi=40) != bare
+
+
+def test_the_default_title_names_the_replans_and_the_lengths(paper):
+    planned = [INITIAL, INITIAL[::-1], FINAL]
+    track = _track(FINAL)
+    expected = (f"{paper.name}: 2 replans, final plan {path_length(FINAL):.1f} m, "
+                f"flown {path_length(track):.1f} m")
+    assert render_flight_png(paper, planned=planned, flown=track, dpi=40) == \
+        render_flight_png(paper, planned=planned, flown=track, title=expected, dpi=40)
+    assert render_flight_png(paper, planned=[FINAL], dpi=40) == \
+        render_flight_png(paper, planned=[FINAL], title=f"{paper.name}: 0 replans, final plan "
+                          f"{path_length(FINAL):.1f} m", dpi=40)
+
+
+def test_the_legend_names_every_layer(paper):
+    track = _track(FINAL)
+    top, _ = _views(paper, planned=[INITIAL, INITIAL + 5.0, INITIAL + 10.0, FINAL], flown=track,
+                    extra_obstacles=[POP_UP], replans=[FINAL[1], FINAL[2], FINAL[3]])
+    labels = [t.get_text() for t in top.get_legend().get_texts()]
+    assert labels[:6] == ["pop-up obstacles (1)", f"initial plan ({path_length(INITIAL):.0f} m)",
+                          "earlier replans (2)", f"final plan ({path_length(FINAL):.0f} m)",
+                          f"flown track ({path_length(track):.0f} m)", "replan started (3)"]
+    assert labels[6].startswith("start (") and labels[7].startswith("target (")
+    top, _ = _views(paper, planned=[FINAL])
+    assert [t.get_text() for t in top.get_legend().get_texts()][0].startswith("final plan (")
+
+
+def test_a_track_and_a_plan_far_outside_the_scenario_stay_in_view(paper):
+    inside = _views(paper, planned=[FINAL], flown=_track(FINAL))
+    assert inside[0].get_xlim()[1] < 1100  # the paper's box is about 1 km wide
+    far_track = np.array([FINAL[0], [4000.0, -2500.0, 420.0], FINAL[-1]])
+    far_plan = np.array([FINAL[0], [-3000.0, 500.0, 30.0], FINAL[-1]])
+    top, ax3 = _views(paper, planned=[far_plan, FINAL], flown=far_track,
+                      extra_obstacles=[Obstacle(id="p", footprint=[[0, 6000], [50, 6000],
+                                                                   [50, 6050]], base=0, top=10)])
+    (x0, x1), (y0, y1) = top.get_xlim(), top.get_ylim()
+    assert x0 < -3000.0 and x1 > 4000.0 and y0 < -2500.0 and y1 > 6050.0
+    assert ax3.get_xlim3d()[0] < -3000.0 and ax3.get_xlim3d()[1] > 4000.0
+    assert ax3.get_ylim3d()[0] < -2500.0 and ax3.get_zlim3d()[1] > 420.0
+    assert ax3.get_zlim3d()[0] == 0.0
+
+
+def test_pop_up_obstacles_are_orange_and_the_others_grey():
+    old = Obstacle(id=1, footprint=[[0, 0], [100, 0], [100, 100], [0, 100]], base=0, top=80)
+    new = Obstacle(id=2, footprint=[[150, 0], [250, 0], [250, 100], [150, 100]], base=0, top=80)
+    s = Scenario(start=[-20, -20, 20], target=[270, 120, 20], obstacles=(old,))
+    colour = _top_view_colours(lambda ax: draw_flight_views(ax, None, s, planned=[],
+                                                            extra_obstacles=[new]))
+    grey, orange = colour(53, 47), colour(203, 47)  # off the 10 m grid lines
+    assert np.ptp(grey) <= 2 and grey[0] < 235, grey
+    assert orange[0] > 200 and orange[0] - orange[2] > 120 and orange[1] > orange[2], orange
+
+
+@pytest.mark.parametrize("keywords, message", [
+    ({"planned": [FINAL[:, :2]]}, r"planned\[0\]: .*\(6, 2\)"),
+    ({"planned": [FINAL, FINAL[:1]]}, r"planned\[1\]: .*\(1, 3\)"),
+    ({"planned": [FINAL, [[0, 0, 0], [1, 1, float("nan")]]]}, r"planned\[1\]: .*finite.*\(2, 3\)"),
+    ({"planned": [[[0, 0, 0], [1, 1]]]}, r"planned\[0\]"),
+    ({"planned": None}, r"planned: expected a sequence"),
+    ({"planned": [FINAL], "flown": FINAL[:, :2]}, r"flown: .*\(6, 2\)"),
+    ({"planned": [FINAL], "flown": FINAL[0]}, r"flown: .*\(3,\)"),
+    ({"planned": [FINAL], "flown": FINAL + [0.0, 0.0, float("inf")]}, r"flown: .*finite"),
+    ({"planned": [FINAL], "replans": [[1.0, 2.0]]}, r"replans\[0\]: .*\(2,\)"),
+    ({"planned": [FINAL], "replans": [FINAL[0], [0, float("nan"), 0]]}, r"replans\[1\]: .*finite"),
+    ({"planned": [FINAL], "extra_obstacles": ["tower"]}, r"extra_obstacles\[0\]: .*Obstacle"),
+])
+def test_bad_inputs_raise_naming_the_argument_and_the_shape(paper, tmp_path, keywords, message):
+    with pytest.raises(ValueError, match=message):
+        render_flight_png(paper, dpi=40, **keywords)
+    with pytest.raises(ValueError, match=message):
+        draw_flight_views(None, None, paper, **keywords)
+    with pytest.raises(ValueError, match=message):
+        plot_flight(tmp_path / "f.png", paper, **keywords)
+    assert list(tmp_path.iterdir()) == []
