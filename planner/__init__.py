@@ -10,6 +10,7 @@
 from .api import plan, warm_up
 from .config import PAPER_ANGLES_DEG, PLANNERS, PlannerConfig
 from .errors import NoPathError, PlanningError, ScenarioError, VerificationError
+from .free import free_point
 from .io import load_plan, load_scenario, save_plan, save_scenario
 from .result import Plan, path_length
 from .scenario import Obstacle, Origin, Scenario, scenario_from_geojson
@@ -26,6 +27,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "VerificationError",
+    "free_point",
     "load_plan",
     "load_scenario",
     "path_length",

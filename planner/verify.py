@@ -13,15 +13,17 @@ distances are computed for all candidate pairs at once.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 
 from .errors import VerificationError
-from .scenario import Scenario
+from .scenario import Obstacle, Scenario
 
-__all__ = ["TOL_M", "VerificationReport", "segment_segment_distance", "verify_path"]
+__all__ = ["TOL_M", "VerificationReport", "check_segments", "segment_segment_distance",
+           "verify_path"]
 
 #: Numerical tolerance of the checks, metres.
 TOL_M = 1e-6
@@ -138,10 +140,30 @@ def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport
     if scenario.max_alt is not None and z[i_hi] > scenario.max_alt + TOL_M:
         raise VerificationError(f"waypoint {i_hi} at altitude {z[i_hi]:.3f} m is above max_alt "
                                 f"{scenario.max_alt:g} m")
+    report = check_segments(w, scenario.obstacles, scenario.clearance)
+    return VerificationReport(segments=report.segments, min_distance_m=report.min_distance_m,
+                              closest_obstacle=report.closest_obstacle,
+                              min_alt_m=float(z.min()), max_alt_m=float(z.max()))
+
+
+def check_segments(waypoints: np.ndarray, obstacles: Sequence[Obstacle],
+                   clearance: float) -> VerificationReport:
+    """Check only the clearance of the segments of a 3D polyline to every obstacle: no endpoint
+    or altitude checks (a leg from where a vehicle is, a climb from the ground).
+
+    Raises VerificationError naming the segment, the obstacle and the distance on failure;
+    ``min_distance_m`` is measured up to ``clearance`` + 1 m (inf beyond).
+    """
+    w = np.asarray(waypoints, dtype=float)
+    if w.ndim != 2 or w.shape[1] != 3 or len(w) < 2:
+        raise VerificationError(f"path must be (N >= 2, 3), got shape {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise VerificationError("path has non-finite coordinates")
+    z = w[:, 2]
     a, b = w[:-1], w[1:]
     n_seg = len(a)
-    c = scenario.clearance
-    obstacles = scenario.obstacles
+    c = float(clearance)
+    obstacles = tuple(obstacles)
     best = (np.inf, None)
     if obstacles:
         polys = np.array([o.polygon for o in obstacles], dtype=object)
