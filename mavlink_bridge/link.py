@@ -37,7 +37,11 @@ from .protocol import (
     GLOBAL_FRAMES,
     CommandAck,
     CommandLong,
+    ExtendedSysState,
+    GlobalPositionInt,
+    GpsRawInt,
     Heartbeat,
+    HomePosition,
     MavAutopilot,
     MavType,
     Message,
@@ -47,6 +51,7 @@ from .protocol import (
     MissionCurrent,
     MissionItem,
     MissionItemInt,
+    MissionItemReached,
     MissionRequest,
     MissionRequestList,
     MissionSetCurrent,
@@ -97,9 +102,32 @@ def _item_from(m: Any, legacy: bool) -> MissionItem:
                        mission_type=getattr(m, "mission_type", 0))
 
 
+#: Telemetry messages whose fields carry the MAVLink names: pymavlink name -> (our class, the
+#: fields in the order of pymavlink's constructor, with values for the ones we do not keep).
+_TELEMETRY: dict[str, tuple[type, tuple[str, ...], dict[str, Any]]] = {
+    "GLOBAL_POSITION_INT": (GlobalPositionInt, ("time_boot_ms", "lat", "lon", "alt",
+                                                "relative_alt", "vx", "vy", "vz", "hdg"), {}),
+    "GPS_RAW_INT": (GpsRawInt, ("time_usec", "fix_type", "lat", "lon", "alt", "eph", "epv",
+                                "vel", "cog", "satellites_visible"),
+                    {"time_usec": 0, "alt": 0, "eph": 65535, "epv": 65535, "vel": 65535,
+                     "cog": 65535}),
+    "HOME_POSITION": (HomePosition, ("latitude", "longitude", "altitude", "x", "y", "z", "q",
+                                     "approach_x", "approach_y", "approach_z"),
+                      {"x": 0.0, "y": 0.0, "z": 0.0, "q": [1.0, 0.0, 0.0, 0.0],
+                       "approach_x": 0.0, "approach_y": 0.0, "approach_z": 0.0}),
+    "EXTENDED_SYS_STATE": (ExtendedSysState, ("vtol_state", "landed_state"), {}),
+    "MISSION_ITEM_REACHED": (MissionItemReached, ("seq",), {}),
+}
+_TELEMETRY_NAME = {cls: name for name, (cls, _, _) in _TELEMETRY.items()}
+
+
 def from_pymavlink(m: Any) -> Message:
     """A pymavlink message as one of ours (:class:`Unknown` for the rest)."""
     name = m.get_type()
+    telemetry = _TELEMETRY.get(name)
+    if telemetry is not None:
+        cls, names, unused = telemetry
+        return cls(**{f: getattr(m, f) for f in names if f not in unused})
     if name == "HEARTBEAT":
         return Heartbeat(type=m.type, autopilot=m.autopilot, base_mode=m.base_mode,
                          custom_mode=m.custom_mode, system_status=m.system_status)
@@ -152,6 +180,11 @@ def from_pymavlink(m: Any) -> Message:
 
 def to_pymavlink(msg: Message) -> Any:
     """One of our messages as a pymavlink ``common`` (MAVLink 2) message object."""
+    name = _TELEMETRY_NAME.get(type(msg))
+    if name is not None:
+        _, names, unused = _TELEMETRY[name]
+        cls = getattr(mavlink2, f"MAVLink_{name.lower()}_message")
+        return cls(*(unused[f] if f in unused else getattr(msg, f) for f in names))
     if isinstance(msg, MissionItemInt):
         it = msg.item
         return mavlink2.MAVLink_mission_item_int_message(

@@ -31,8 +31,13 @@ __all__ = [
     "Cmd",
     "CommandAck",
     "CommandLong",
+    "ExtendedSysState",
     "Frame",
+    "GlobalPositionInt",
+    "GpsRawInt",
     "Heartbeat",
+    "HomePosition",
+    "LandedState",
     "MavAutopilot",
     "MavResult",
     "MavType",
@@ -43,15 +48,19 @@ __all__ = [
     "MissionCurrent",
     "MissionItem",
     "MissionItemInt",
+    "MissionItemReached",
     "MissionRequest",
     "MissionRequestList",
     "MissionResult",
     "MissionSetCurrent",
+    "MissionState",
     "MissionType",
+    "MsgId",
     "StatusText",
     "Timesync",
     "Unknown",
     "int_frame",
+    "mav_result_name",
     "result_name",
 ]
 
@@ -61,6 +70,39 @@ class MissionType(IntEnum):
     FENCE = 1
     RALLY = 2
     ALL = 255
+
+
+class MissionState(IntEnum):
+    """MISSION_STATE of MISSION_CURRENT."""
+
+    UNKNOWN = 0
+    NO_MISSION = 1
+    NOT_STARTED = 2
+    ACTIVE = 3
+    PAUSED = 4
+    COMPLETE = 5
+
+
+class LandedState(IntEnum):
+    """MAV_LANDED_STATE of EXTENDED_SYS_STATE."""
+
+    UNDEFINED = 0
+    ON_GROUND = 1
+    IN_AIR = 2
+    TAKEOFF = 3
+    LANDING = 4
+
+
+class MsgId(IntEnum):
+    """Message ids this project asks a vehicle to stream (MAV_CMD_SET_MESSAGE_INTERVAL)."""
+
+    SYS_STATUS = 1
+    GPS_RAW_INT = 24
+    GLOBAL_POSITION_INT = 33
+    MISSION_CURRENT = 42
+    MISSION_ITEM_REACHED = 46
+    HOME_POSITION = 242
+    EXTENDED_SYS_STATE = 245
 
 
 class MissionResult(IntEnum):
@@ -125,8 +167,15 @@ class Cmd(IntEnum):
     NAV_RETURN_TO_LAUNCH = 20
     NAV_LAND = 21
     NAV_TAKEOFF = 22
+    NAV_LOITER_TIME = 19
+    DO_SET_MODE = 176
     DO_CHANGE_SPEED = 178
     DO_SET_MISSION_CURRENT = 224
+    COMPONENT_ARM_DISARM = 400
+    MISSION_START = 300
+    GET_HOME_POSITION = 410
+    SET_MESSAGE_INTERVAL = 511
+    REQUEST_MESSAGE = 512
     NAV_FENCE_RETURN_POINT = 5000
     NAV_FENCE_POLYGON_VERTEX_INCLUSION = 5001
     NAV_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
@@ -150,6 +199,14 @@ class MavResult(IntEnum):
     FAILED = 4
     IN_PROGRESS = 5
     CANCELLED = 6
+
+
+def mav_result_name(code: int) -> str:
+    """``MAV_RESULT_FAILED`` for 4; the number itself for a code this module does not know."""
+    try:
+        return f"MAV_RESULT_{MavResult(code).name}"
+    except ValueError:
+        return f"MAV_RESULT {code}"
 
 
 class MavType(IntEnum):
@@ -373,6 +430,54 @@ class Heartbeat(Message):
     base_mode: int = 0
     custom_mode: int = 0
     system_status: int = 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionItemReached(Message):
+    seq: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class GlobalPositionInt(Message):
+    """GLOBAL_POSITION_INT in the message's units: degE7, millimetres, cm/s (NED velocity)."""
+
+    time_boot_ms: int
+    lat: int
+    lon: int
+    alt: int            # mm AMSL
+    relative_alt: int   # mm above home
+    vx: int             # cm/s north
+    vy: int             # cm/s east
+    vz: int             # cm/s down
+    hdg: int = 65535
+
+    @property
+    def has_fix(self) -> bool:
+        """Autopilots report latitude and longitude 0 until their position estimate is ready."""
+        return not (self.lat == 0 and self.lon == 0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GpsRawInt(Message):
+    fix_type: int
+    lat: int
+    lon: int
+    satellites_visible: int = 255
+
+
+@dataclass(frozen=True, kw_only=True)
+class HomePosition(Message):
+    """HOME_POSITION: latitude/longitude degE7, altitude mm AMSL."""
+
+    latitude: int
+    longitude: int
+    altitude: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExtendedSysState(Message):
+    landed_state: int
+    vtol_state: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)

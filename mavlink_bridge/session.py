@@ -14,8 +14,9 @@ import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from .command import CommandTransfer
 from .errors import TransferCancelled, TransferError, TransferTimeout, UploadError, VerifyMismatch
-from .link import Link, Vehicle
+from .link import Link, Received, Vehicle
 from .protocol import MavAutopilot, MissionItem, MissionResult, MissionType, StatusText, Timesync
 from .transfer import MISSION_TYPE_NAMES, MissionTransfer, RttEstimator, TransferConfig
 from .verify import mission_differences
@@ -76,16 +77,20 @@ class Session:
     vehicle : the autopilot, from :func:`~mavlink_bridge.link.wait_for_autopilot`.
     config : the transfers' timing (:class:`~mavlink_bridge.transfer.TransferConfig`).
     on_progress : called with (operation, mission_type, done, total).
+    on_message : called with every message from the vehicle that arrives while a transfer or
+        a command runs (a daemon keeps following the telemetry during an upload).
     """
 
     def __init__(self, link: Link, vehicle: Vehicle, *, config: TransferConfig | None = None,
-                 on_progress: Callable[[str, int, int, int], None] | None = None) -> None:
+                 on_progress: Callable[[str, int, int, int], None] | None = None,
+                 on_message: Callable[[Received], None] | None = None) -> None:
         self.link = link
         self.vehicle = vehicle
         self.config = config or TransferConfig()
         self.rtt = RttEstimator(self.config)
         self.clock = link.clock
         self.on_progress = on_progress
+        self.on_message = on_message
         #: Retransmissions made by all transfers run so far.
         self.retries_total = 0
         self._probe_rounds = 0
@@ -141,8 +146,9 @@ class Session:
                   probes, self.rtt.min_s)
         return answers
 
-    def run(self, transfer: MissionTransfer) -> MissionTransfer:
-        """Drive ``transfer`` to its end; raise its error if it failed."""
+    def run(self, transfer: MissionTransfer | CommandTransfer
+            ) -> MissionTransfer | CommandTransfer:
+        """Drive ``transfer`` (or a command) to its end; raise its error if it failed."""
         link, clock = self.link, self.clock
         if self.rtt.samples == 0 and self.config.adaptive and self._probe_rounds < 2:
             self._probe_rounds += 1
@@ -157,6 +163,8 @@ class Session:
                         continue
                     if isinstance(r.msg, StatusText):
                         log.info("vehicle: %s", r.msg.text)
+                    if self.on_message is not None:
+                        self.on_message(r)
                     link.send_all(transfer.receive(r.msg, now_s=clock()))
                     if transfer.done:
                         break
@@ -208,6 +216,17 @@ class Session:
         expect = 1 if (seq == 0 and self.vehicle.flavour == "ardupilot") else seq
         self.run(MissionTransfer.set_current(seq, count=count, expect_seq=expect,
                                              **self._kw("set_current", 0)))
+
+    def command(self, command: int, params: Sequence[float] = (), *, retries: int = 3,
+                timeout_s: float | None = None) -> int | None:
+        """Send a COMMAND_LONG to the vehicle; its MAV_RESULT, or None if it never answered."""
+        t = CommandTransfer(command, params, target_system=self.vehicle.system,
+                            target_component=self.vehicle.component,
+                            timeout_s=timeout_s or max(self.rtt.timeout_s(), 0.2),
+                            retries=retries, own_system=self.link.codec.system,
+                            own_component=self.link.codec.component)
+        self.run(t)
+        return t.result
 
     # -- verified upload ------------------------------------------------------------------
 
