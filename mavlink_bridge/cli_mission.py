@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -18,9 +17,9 @@ from typing import Any
 import planner
 from planner import PlannerConfig
 
-from .cli_args import number
+from .cli_link import add_link_args, connect, flavour_for
 from .cli_planner import plan_scenario
-from .errors import BridgeInputError, LinkError, TransferRejected, UploadError
+from .errors import BridgeInputError, LinkError, TransferRejected
 from .files import (
     MissionFile,
     format_of,
@@ -29,56 +28,21 @@ from .files import (
     write_geojson,
     write_mission_file,
 )
-from .link import Identity, open_link, parse_signing_key, wait_for_autopilot
 from .mission import (
     ALTITUDE_MODES,
     FINAL_ACTIONS,
     FLAVOURS,
-    FenceOptions,
     MissionOptions,
-    fence_items,
-    to_mission_items,
 )
 from .protocol import MissionResult, MissionType
-from .session import Session
-from .transfer import MISSION_TYPE_NAMES, TransferConfig
+from .service import build_bundle, upload_parts
+from .transfer import MISSION_TYPE_NAMES
 
 __all__ = ["register"]
 
 log = logging.getLogger(__name__)
 
-SIGNING_KEY_ENV = "BLOVL_SIGNING_KEY"
-
-
 # -- arguments --------------------------------------------------------------------------------
-
-def _add_link_args(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("connection")
-    g.add_argument("--connect", required=True, metavar="URL",
-                   help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD")
-    g.add_argument("--baud", type=number(int, above=0), default=None,
-                   help="baud rate of a serial device given without one (default 57600)")
-    g.add_argument("--role", choices=("companion", "gcs"), default="companion",
-                   help="companion: the vehicle's sysid and component 191 (default); gcs: "
-                        "255/190")
-    g.add_argument("--sysid", type=number(int, above=0), default=None,
-                   help="our system id (default: the vehicle's as a companion, 255 as a gcs)")
-    g.add_argument("--target-system", type=number(int, above=0), default=None,
-                   help="talk to the autopilot with this sysid (default: the first heard)")
-    g.add_argument("--signing-key", default=None, metavar="KEY",
-                   help=f"MAVLink 2 signing: 64 hex digits or a passphrase (or set "
-                        f"{SIGNING_KEY_ENV})")
-    g.add_argument("--wait", type=number(float, above=0), default=10.0, metavar="S",
-                   help="seconds to wait for the autopilot's heartbeat (default 10)")
-    g.add_argument("--timeout", type=number(float, above=0), default=0.5, metavar="S",
-                   help="timeout of a step before the link is measured (default 0.5 s)")
-    g.add_argument("--retries", type=number(int, at_least=0), default=5,
-                   help="retries per step (default 5)")
-    g.add_argument("--attempts", type=number(int, above=0), default=3,
-                   help="times a transfer that timed out is started again (default 3)")
-    g.add_argument("--flavour", choices=("auto", *FLAVOURS), default="auto",
-                   help="mission layout: from the autopilot's heartbeat (default) or forced")
-
 
 def _add_mission_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("mission")
@@ -111,13 +75,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "Exits 0 only when the vehicle holds exactly the mission sent.")
     p.add_argument("source", metavar="PLAN_OR_SCENARIO",
                    help="plan JSON, scenario JSON/GeoJSON, .plan, .waypoints or mission JSON")
-    _add_link_args(p)
+    add_link_args(p)
     _add_mission_args(p)
     p.set_defaults(func=cmd_upload)
 
     p = subparsers.add_parser("download", help="download the vehicle's mission, fence and rally",
                               description="Download mission, fence and rally points.")
-    _add_link_args(p)
+    add_link_args(p)
     p.add_argument("--out", default=None, metavar="FILE",
                    help="write them to FILE.plan, FILE.waypoints (mission only) or FILE.json")
     p.add_argument("--types", default="mission,fence,rally",
@@ -136,7 +100,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_export)
 
     p = subparsers.add_parser("clear", help="clear the vehicle's mission, fence or rally")
-    _add_link_args(p)
+    add_link_args(p)
     p.add_argument("--type", choices=("mission", "fence", "rally", "all"), default="mission")
     p.set_defaults(func=cmd_clear)
 
@@ -171,60 +135,17 @@ def _load_source(args: argparse.Namespace) -> tuple[Any, Any, MissionFile | None
     return plan, scenario, None
 
 
-def _fence(args: argparse.Namespace, source: tuple) -> tuple:
+def _bundle(args: argparse.Namespace, source: tuple, flavour: str) -> MissionFile:
     plan, scenario, mf = source
-    if not args.fence:
-        return ()
-    if mf is not None:
-        if not mf.fence:
-            raise BridgeInputError(f"{args.source}: --fence, but the file has no fence")
-        return mf.fence
-    if scenario is None:
-        raise BridgeInputError(f"{args.source}: --fence needs the obstacles: give a scenario "
-                               "or --obstacles SCENARIO")
-    origin = plan.origin or scenario.origin
-    f = fence_items(scenario.obstacles, origin, path_enu=plan.waypoints,
-                    options=FenceOptions(inclusion_margin_m=args.inclusion_margin))
-    if f.skipped_ids:
-        print(f"blovl: note: the fence leaves out obstacles {', '.join(map(str, f.skipped_ids))}"
-              ": the path flies over or under them, and a fence polygon forbids the whole "
-              "column", file=sys.stderr)
-    return f.items
-
-
-def _build(args: argparse.Namespace, source: tuple, fence: tuple, flavour: str) -> MissionFile:
-    plan, scenario, mf = source
-    if mf is not None:
-        return MissionFile(mission=mf.mission, fence=fence, rally=mf.rally, home=mf.home,
-                           flavour=flavour)
-    origin = plan.origin or (scenario.origin if scenario is not None else None)
-    items = to_mission_items(plan, origin=origin, options=_options(args, flavour))
-    home = (origin.lat_deg, origin.lon_deg, origin.alt_m)
-    return MissionFile.from_items(items, flavour=flavour, fence=fence, home=home,
-                                  cruise_speed_m_s=args.speed or 5.0,
-                                  notes={"plan": plan, "scenario": scenario})
-
-
-# -- connecting -------------------------------------------------------------------------------
-
-def _connect(args: argparse.Namespace):
-    key_text = args.signing_key if args.signing_key is not None else os.environ.get(
-        SIGNING_KEY_ENV)
-    key = parse_signing_key(key_text) if key_text else None
-    identity = (Identity.gcs(args.sysid or 255) if args.role == "gcs"
-                else Identity.companion(args.sysid))
-    config = TransferConfig(timeout_s=args.timeout, max_retries=args.retries)
-    link = open_link(args.connect, baud=args.baud, identity=identity, signing_key=key)
-    try:
-        vehicle = wait_for_autopilot(link, timeout_s=args.wait, system=args.target_system)
-    except BaseException:
-        link.close()
-        raise
-    return link, vehicle, Session(link, vehicle, config=config)
-
-
-def _flavour(args: argparse.Namespace, vehicle: Any) -> str:
-    return vehicle.flavour if args.flavour == "auto" else args.flavour
+    bundle = build_bundle(plan=plan, scenario=scenario, mission_file=mf,
+                          options=_options(args, flavour), fence=args.fence,
+                          inclusion_margin_m=args.inclusion_margin, source=args.source)
+    if bundle.fence_skipped and flavour == getattr(args, "_noted_flavour", flavour):
+        args._noted_flavour = flavour
+        print(f"blovl: note: the fence leaves out obstacles "
+              f"{', '.join(map(str, bundle.fence_skipped))}: the path flies over or under "
+              "them, and a fence polygon forbids the whole column", file=sys.stderr)
+    return bundle.mission_file
 
 
 # -- commands ---------------------------------------------------------------------------------
@@ -234,35 +155,22 @@ def cmd_upload(args: argparse.Namespace) -> int:
     # options, the URL and the signing key. The layout depends on the flavour, so both are
     # built when it is "auto".
     source = _load_source(args)
-    fence = _fence(args, source)
-    built = {fl: _build(args, source, fence, fl) for fl in
+    built = {fl: _bundle(args, source, fl) for fl in
              (FLAVOURS if args.flavour == "auto" else (args.flavour,))}
     try:
-        link, vehicle, session = _connect(args)
+        link, vehicle, session = connect(args)
     except LinkError as exc:
         raise LinkError(f"{exc}; nothing was sent, the vehicle's mission is unchanged") from exc
     with link:
-        flavour = _flavour(args, vehicle)
+        flavour = flavour_for(args, vehicle)
         mf = built[flavour]
-        items = mf.mission_items(flavour)
-        report = session.upload_verified(items, flavour=flavour, attempts=args.attempts)
-        parts = [f"{report.count} mission items"]
-        retries, elapsed = report.retries, report.elapsed_s
-        for name, extra in (("fence", mf.fence), ("rally", mf.rally)):
-            if not extra:
-                continue
-            try:
-                r = session.upload_verified(list(extra), flavour=flavour,
-                                            attempts=args.attempts)
-            except UploadError as exc:
-                raise UploadError(f"the mission ({report.count} items) was uploaded and "
-                                  f"verified, but the {name} was not: {exc}",
-                                  mission_may_be_damaged=exc.mission_may_be_damaged) from exc
-            parts.append(f"{r.count} {name} items")
-            retries += r.retries
-            elapsed += r.elapsed_s
-    print(f"uploaded and verified {', '.join(parts)} on {flavour} vehicle "
-          f"{vehicle.system}/{vehicle.component} in {elapsed:.2f} s ({retries} retries)")
+        parts = [("mission", mf.mission_items(flavour))]
+        parts += [(name, list(extra)) for name, extra in (("fence", mf.fence),
+                                                          ("rally", mf.rally)) if extra]
+        summary = upload_parts(session, parts, flavour=flavour, attempts=args.attempts)
+    print(f"uploaded and verified {summary.describe()} on {flavour} vehicle "
+          f"{vehicle.system}/{vehicle.component} in {summary.elapsed_s:.2f} s "
+          f"({summary.retries} retries)")
     return 0
 
 
@@ -283,10 +191,10 @@ def cmd_download(args: argparse.Namespace) -> int:
     types = _types(args.types)
     if args.out:
         format_of(args.out)  # refuse a bad name before connecting
-    link, vehicle, session = _connect(args)
+    link, vehicle, session = connect(args)
     got: dict[int, list] = {}
     with link:
-        flavour = _flavour(args, vehicle)
+        flavour = flavour_for(args, vehicle)
         for mt in types:
             try:
                 got[mt] = session.download(mission_type=mt, attempts=args.attempts)
@@ -320,7 +228,7 @@ def cmd_download(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     kind = format_of(args.to)
     source = _load_source(args)
-    mf = _build(args, source, _fence(args, source), args.flavour)
+    mf = _bundle(args, source, args.flavour)
     if kind == "geojson":
         plan, scenario = mf.notes.get("plan"), mf.notes.get("scenario")
         if plan is None:
@@ -343,7 +251,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_clear(args: argparse.Namespace) -> int:
     mt = {"mission": 0, "fence": 1, "rally": 2, "all": 255}[args.type]
-    link, vehicle, session = _connect(args)
+    link, vehicle, session = connect(args)
     with link:
         session.clear(mission_type=mt)
     print(f"cleared the {MISSION_TYPE_NAMES[mt]} of vehicle {vehicle.system}/{vehicle.component}")

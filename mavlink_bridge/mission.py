@@ -37,8 +37,10 @@ __all__ = [
     "MAX_ITEMS",
     "Fence",
     "FenceOptions",
+    "ItemBuilder",
     "MissionOptions",
     "fence_items",
+    "finish_items",
     "rally_items",
     "renumber",
     "to_mission_items",
@@ -123,6 +125,85 @@ def renumber(items: Iterable[MissionItem]) -> list[MissionItem]:
     return [it.replace(seq=k) for k, it in enumerate(items)]
 
 
+class ItemBuilder:
+    """Mission items (mission_type 0, seq 0: renumber them) at ENU points of a frame.
+
+    ``home_up_m``: the up of the vehicle's home in the frame (its altitude above the origin's
+    ground); relative altitudes are sent above home, so ``z = up - home_up_m``.
+    """
+
+    def __init__(self, origin: Any, options: MissionOptions | None = None, *,
+                 home_up_m: float = 0.0) -> None:
+        self.origin = origin
+        self.options = options or MissionOptions()
+        self.home_up_m = float(home_up_m)
+        if self.options.altitude == "relative":
+            self.frame = Frame.GLOBAL_RELATIVE_ALT_INT
+        else:
+            self.frame = Frame.GLOBAL_INT
+
+    def _z(self, up: float) -> float:
+        if self.options.altitude == "relative":
+            return float(up) - self.home_up_m
+        return float(self.origin.alt_m) + float(up)
+
+    def _lla(self, points_enu: Any) -> np.ndarray:
+        w = np.array(points_enu, dtype=float, ndmin=2)
+        if w.ndim != 2 or w.shape[1] != 3 or not np.all(np.isfinite(w)):
+            raise MissionBuildError(f"points: expected finite (N, 3) metres, got {w.shape}")
+        return enu_to_wgs84(w, self.origin)
+
+    def home(self) -> MissionItem:
+        """ArduPilot's home slot (its content is overwritten by the vehicle)."""
+        o = self.origin
+        return MissionItem(seq=0, frame=Frame.GLOBAL, command=Cmd.NAV_WAYPOINT,
+                           x=deg_to_e7(o.lat_deg), y=deg_to_e7(o.lon_deg), z=float(o.alt_m))
+
+    def takeoff(self, point_enu: Any) -> MissionItem:
+        """NAV_TAKEOFF to the point's altitude (multicopters climb where they are)."""
+        lat, lon, up = self._lla(point_enu)[0]
+        return MissionItem(seq=0, frame=self.frame, command=Cmd.NAV_TAKEOFF, param4=_NAN,
+                           x=deg_to_e7(lat), y=deg_to_e7(lon), z=self._z(up))
+
+    def speed(self) -> list[MissionItem]:
+        """DO_CHANGE_SPEED to the options' ground speed, or nothing."""
+        if self.options.speed_m_s is None:
+            return []
+        # 1 = ground speed; -1 throttle = no change.
+        return [MissionItem(seq=0, frame=Frame.MISSION, command=Cmd.DO_CHANGE_SPEED,
+                            param1=1.0, param2=self.options.speed_m_s, param3=-1.0)]
+
+    def waypoints(self, points_enu: Any) -> list[MissionItem]:
+        """One NAV_WAYPOINT per point."""
+        o = self.options
+        return [MissionItem(seq=0, frame=self.frame, command=Cmd.NAV_WAYPOINT,
+                            param1=o.hold_s, param2=o.acceptance_radius_m, param4=_NAN,
+                            x=deg_to_e7(lat), y=deg_to_e7(lon), z=self._z(up))
+                for lat, lon, up in self._lla(points_enu)]
+
+    def land(self, point_enu: Any) -> MissionItem:
+        """NAV_LAND at the point's latitude and longitude (on the ground there)."""
+        lat, lon, _ = self._lla(point_enu)[0]
+        return MissionItem(seq=0, frame=self.frame, command=Cmd.NAV_LAND, param4=_NAN,
+                           x=deg_to_e7(lat), y=deg_to_e7(lon), z=self._z(self.home_up_m))
+
+    @staticmethod
+    def rtl() -> MissionItem:
+        return MissionItem(seq=0, frame=Frame.MISSION, command=Cmd.NAV_RETURN_TO_LAUNCH)
+
+
+def finish_items(items: Sequence[MissionItem], *, current: int) -> list[MissionItem]:
+    """The items renumbered (seq = index) with exactly item ``current`` current; refuses more
+    items than MISSION_COUNT can announce."""
+    if len(items) > MAX_ITEMS:
+        raise MissionBuildError(f"mission: {len(items)} items exceed the MAVLink limit of "
+                                f"{MAX_ITEMS}")
+    out = [it.replace(current=0) for it in renumber(items)]
+    if out:
+        out[current] = out[current].replace(current=1)
+    return out
+
+
 def to_mission_items(plan: Any, *, origin: Any = None,
                      options: MissionOptions | None = None) -> list[MissionItem]:
     """Mission items (mission_type 0) for ``plan``; seq = index; exactly one item is current.
@@ -138,44 +219,20 @@ def to_mission_items(plan: Any, *, origin: Any = None,
     w = np.array(plan.waypoints, dtype=float)
     if w.ndim != 2 or w.shape[1] != 3 or len(w) < 1 or not np.all(np.isfinite(w)):
         raise MissionBuildError(f"plan: waypoints must be finite (N, 3) metres, got {w.shape}")
-    lla = enu_to_wgs84(w, o)
-    if opts.altitude == "relative":
-        frame, z_of = Frame.GLOBAL_RELATIVE_ALT_INT, (lambda up: up)
-    else:
-        frame, z_of = Frame.GLOBAL_INT, (lambda up: float(o.alt_m) + up)
-
+    build = ItemBuilder(o, opts)
     items: list[MissionItem] = []
     if opts.flavour == "ardupilot":
-        items.append(MissionItem(seq=0, frame=Frame.GLOBAL, command=Cmd.NAV_WAYPOINT,
-                                 x=deg_to_e7(o.lat_deg), y=deg_to_e7(o.lon_deg),
-                                 z=float(o.alt_m)))
+        items.append(build.home())
     first_real = len(items)
-    lat0, lon0, up0 = lla[0]
     if opts.takeoff:
-        items.append(MissionItem(seq=0, frame=frame, command=Cmd.NAV_TAKEOFF,
-                                 param4=_NAN, x=deg_to_e7(lat0), y=deg_to_e7(lon0),
-                                 z=z_of(float(up0))))
-    if opts.speed_m_s is not None:
-        # 1 = ground speed; -1 throttle = no change.
-        items.append(MissionItem(seq=0, frame=Frame.MISSION, command=Cmd.DO_CHANGE_SPEED,
-                                 param1=1.0, param2=opts.speed_m_s, param3=-1.0))
-    for lat, lon, up in lla:
-        items.append(MissionItem(seq=0, frame=frame, command=Cmd.NAV_WAYPOINT,
-                                 param1=opts.hold_s, param2=opts.acceptance_radius_m,
-                                 param4=_NAN, x=deg_to_e7(lat), y=deg_to_e7(lon),
-                                 z=z_of(float(up))))
-    lat1, lon1, _ = lla[-1]
+        items.append(build.takeoff(w[0]))
+    items += build.speed()
+    items += build.waypoints(w)
     if opts.final == "land":
-        items.append(MissionItem(seq=0, frame=frame, command=Cmd.NAV_LAND, param4=_NAN,
-                                 x=deg_to_e7(lat1), y=deg_to_e7(lon1), z=z_of(0.0)))
+        items.append(build.land(w[-1]))
     elif opts.final == "rtl":
-        items.append(MissionItem(seq=0, frame=Frame.MISSION, command=Cmd.NAV_RETURN_TO_LAUNCH))
-    if len(items) > MAX_ITEMS:
-        raise MissionBuildError(f"mission: {len(items)} items exceed the MAVLink limit of "
-                                f"{MAX_ITEMS}")
-    items = renumber(items)
-    items[first_real] = items[first_real].replace(current=1)
-    return items
+        items.append(build.rtl())
+    return finish_items(items, current=first_real)
 
 
 def waypoint_items(items: Sequence[MissionItem], *, flavour: str) -> list[MissionItem]:
