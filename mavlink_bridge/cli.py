@@ -18,7 +18,7 @@ import sys
 
 from planner.errors import NoPathError, PlanningError, ScenarioError
 
-from . import cli_mission, cli_planner, cli_scenario, cli_sim
+from . import cli_fly, cli_mission, cli_planner, cli_scenario, cli_sim, demo
 from .errors import BridgeError, BridgeInputError
 
 __all__ = ["build_parser", "main"]
@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="more log output (-vv for debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (cli_planner, cli_scenario, cli_mission, cli_sim):
+    for module in (demo, cli_planner, cli_scenario, cli_mission, cli_fly, cli_sim):
         module.register(sub)
     return parser
 
