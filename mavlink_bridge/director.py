@@ -257,7 +257,9 @@ class Director:
         self.flight_started = False
         self.state_dirty = False
         # following
-        self._leg_from: np.ndarray | None = None
+        #: (the first new item, where its leg starts) of the mission in force: the leg into
+        #: the first item of a new path starts where the path does, not at an older item
+        self._leg_start: tuple[int, np.ndarray] | None = None
         self._last_replan_s = -math.inf
         self._latency_s = config.initial_latency_s
         self._pending_extras = False
@@ -623,8 +625,6 @@ class Director:
         self.state_dirty = True
         self._expected_mode = MISSION_MODE[self.flavour]
         self._event("started", why, now_s)
-        if self._leg_from is None and self.path is not None:
-            self._leg_from = self.path.waypoints[0].copy()
 
     # FOLLOWING ---------------------------------------------------------------------------------
 
@@ -676,9 +676,8 @@ class Director:
         m = self.mission
         if m is None or self.phase is not Phase.FOLLOWING:
             return
-        p = m.point(seq)
-        if p is not None:
-            self._leg_from = p.copy()
+        if any(s == seq for s in self.vs.reached_since(self._mission_since_s)[:-1]):
+            return  # said already (a duplicated message)
         self._event("reached", f"item {seq} reached", now_s, seq=seq)
 
     def _arrived(self, p: np.ndarray) -> bool:
@@ -757,8 +756,16 @@ class Director:
         """The polyline still to fly: from where the current leg began to the end."""
         m = self.mission
         nxt = m.next_point_seq(seq)
-        rest = m.remaining(nxt if nxt is not None else m.last_nav)
-        start = self._leg_from if self._leg_from is not None else rest[0]
+        if nxt is None:
+            nxt = m.last_nav
+        rest = m.remaining(nxt)
+        prev = [k for k in range(nxt) if m.points[k] is not None]
+        if self._leg_start is not None and self._leg_start[0] == nxt:
+            start = self._leg_start[1]
+        elif prev:
+            start = m.points[prev[-1]]
+        else:
+            start = rest[0]
         return np.concatenate([start[None], rest])
 
     def _blocked(self, p: np.ndarray) -> str | None:
@@ -874,8 +881,10 @@ class Director:
             return None
         if self.flavour == "px4" and seq is not None and seq <= self.mission.next_point_seq(0):
             return None  # PX4 starts again at 0 and passes DO items at once
-        if seq is not None and seq > expect and any(s >= expect for s in vs.reached_since(since)):
-            return None  # it reached the new item already
+        decided = self.replans[-1].decided_s if self.replans else since
+        if seq is not None and seq > expect and any(s >= expect
+                                                    for s in vs.reached_since(decided)):
+            return None  # it reached the new item while the upload ran
         self._event("set-current", f"the vehicle flies item {seq}, not {expect}: setting it",
                     now_s)
         return SetCurrent(seq=expect)
@@ -1100,13 +1109,14 @@ class Director:
                 self._event("uploaded", f"uploaded and verified {n} mission items in "
                             f"{outcome.elapsed_s:.2f} s", now_s, items=n,
                             upload_s=outcome.elapsed_s)
-                self._leg_from = rp.path.waypoints[0].copy()
+                self._leg_start = (rp.mission.first_new, rp.path.waypoints[0].copy())
                 if self.cfg.arm:
                     self._begin_start(now_s)
                 else:
                     self.phase = Phase.WAITING
                 return
-            self._leg_from = rp.path.waypoints[0].copy()
+            nxt = rp.mission.next_point_seq(rp.mission.first_new)
+            self._leg_start = (nxt, rp.path.waypoints[0].copy())
             self.replans.append(rp)
             total = now_s - rp.trigger_s
             self._latency_s = 0.5 * self._latency_s + 0.5 * (rp.plan_s + rp.upload_s)
@@ -1196,7 +1206,8 @@ class Director:
             self.world = self.world.with_target(self.home_above)
         if r.get("fence_ids") is not None:
             self.fence_ids = frozenset(r["fence_ids"])
-        self._leg_from = self.vs.position_enu.copy() if self.vs.position_enu is not None else None
+        if self.vs.position_enu is not None and self.vs.mission_seq is not None:
+            self._leg_start = (self.vs.mission_seq, self.vs.position_enu.copy())
         vs = self.vs
         self.phase = Phase.FOLLOWING
         self.flight_started = True
