@@ -10,12 +10,32 @@ everything the vehicle does (readiness to arm, hold times, auto-disarm) runs on 
 
 Commands (COMMAND_LONG and COMMAND_INT, each answered by COMMAND_ACK; unknown ones
 UNSUPPORTED): COMPONENT_ARM_DISARM, NAV_TAKEOFF, DO_SET_MODE (and the SET_MODE message),
-MISSION_START, DO_SET_MISSION_CURRENT, NAV_RETURN_TO_LAUNCH, NAV_LAND, DO_REPOSITION,
+MISSION_START, DO_SET_MISSION_CURRENT (PX4: UNSUPPORTED, as PX4 1.18 answers; its
+MISSION_SET_CURRENT message works), NAV_RETURN_TO_LAUNCH, NAV_LAND, DO_REPOSITION,
 DO_CHANGE_SPEED, REQUEST_MESSAGE, SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL,
 REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION. SET_POSITION_TARGET_GLOBAL_INT steers the
-vehicle in GUIDED (ArduPilot) or OFFBOARD (PX4). Arming is refused with a "PreArm:" text until
-the vehicle is ready (``ready_after_s`` of its time), and in modes that cannot be armed
-(ArduPilot's AUTO, RTL, LAND). Home moves to where the vehicle is armed, as on both autopilots.
+vehicle in GUIDED (ArduPilot) or OFFBOARD (PX4).
+
+Readiness: the vehicle may arm ``ready_after_s`` of its time after boot (by default the
+flavour's: ArduPilot 20 s, PX4 5 s); until then arming is refused with the flavour's texts
+("PreArm: Need Position Estimate", then "Arm: AHRS: waiting for home"; PX4 "Preflight Fail:
+heading estimate not stable"). It gets its GPS fix half way through that wait: before it,
+GLOBAL_POSITION_INT and GPS_RAW_INT carry latitude and longitude 0 (GPS_RAW_INT: NO_FIX, no
+satellites; altitudes still come) and modes that need a position are refused. HOME_POSITION
+comes once it may arm: before, it is not streamed, and asked for (REQUEST_MESSAGE 242,
+GET_HOME_POSITION) it is refused (ArduPilot FAILED, PX4 TEMPORARILY_REJECTED). Arming is refused too in modes that
+cannot be armed (ArduPilot's AUTO, RTL, LAND). Home moves to where the vehicle is armed, as on
+both autopilots.
+
+RC_CHANNELS_OVERRIDE (from any client; per channel 0 releases it, UINT16_MAX leaves it as it
+was; an override lapses after the flavour's timeout): on ArduPilot, channel 5 is the
+flight-mode switch (six positions in ArduCopter's PWM bands, the modes of ``mode_slots``); a
+new position held for 0.2 s changes the mode, with the usual checks. On PX4 a stick (channels
+1-4) moved more than 100 us off centre in an AUTO mode, armed, hands over to Position mode
+("Pilot took over using sticks", COM_RC_OVERRIDE).
+
+MISSION_CURRENT is sent whenever its seq, total or state changes; MISSION_ITEM_REACHED when an
+item is reached.
 
 >>> ap = Autopilot(VehicleConfig(speedup=10.0))
 >>> [m.get_type() for m in ap.poll(0.0)]
@@ -23,9 +43,9 @@ the vehicle is ready (``ready_after_s`` of its time), and in modes that cannot b
 >>> arm = mav.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
 >>> [(m.get_type(), getattr(m, "result", None)) for m in ap.receive(arm, src=(255, 190), now_s=0.1)]
 [('COMMAND_ACK', 4), ('STATUSTEXT', None)]
->>> ap.poll(1.0) and ap.ready   # 10 vehicle seconds later
-True
->>> ap.receive(arm, src=(255, 190), now_s=1.0)[0].result
+>>> ap.ready_after_s, ap.poll(2.0) and ap.ready   # ArduPilot's 20 vehicle seconds later
+(20.0, True)
+>>> ap.receive(arm, src=(255, 190), now_s=2.0)[0].result
 0
 """
 
@@ -54,6 +74,12 @@ _FORCE_MAGIC = 21196  # param2 of COMPONENT_ARM_DISARM that skips the checks
 _NO_POSITION_MODES = frozenset({"STABILIZE", "ALT_HOLD", "LAND", "MANUAL", "ALTCTL",
                                 "STABILIZED"})
 _OFFBOARD_SETPOINT_MAX_AGE_S = 1.0
+_MODE_SWITCH_DEBOUNCE_S = 0.2   # ArduPilot's SWITCH_DEBOUNCE_TIME_MS
+_RC_CENTRE_US = 1500
+_RC_UNCHANGED = 0xFFFF          # RC_CHANNELS_OVERRIDE: leave this channel as it is
+_RC_RELEASE = 0                 # ... give this channel back to the radio
+_STICK_CHANNELS = (1, 2, 3, 4)
+_UINT16_MAX = 0xFFFF
 _SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL
             | mav.MAV_SYS_STATUS_SENSOR_3D_MAG | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
             | mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
@@ -71,6 +97,7 @@ _CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
 # flight_sw_version: major, minor, patch, FIRMWARE_VERSION_TYPE_OFFICIAL (255)
 _SW_VERSION = {"ardupilot": (4 << 24) | (5 << 16) | (7 << 8) | 255,
                "px4": (1 << 24) | (15 << 16) | (0 << 8) | 255}
+_RC_OVERRIDE_CHANNELS = 8   # chan1_raw..chan8_raw; 9-18 (MAVLink 2 extensions) are not used
 _MISSION_MESSAGES = frozenset({
     "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_INT",
     "MISSION_REQUEST", "MISSION_REQUEST_LIST", "MISSION_ACK", "MISSION_CLEAR_ALL",
@@ -90,7 +117,7 @@ class VehicleConfig:
     wind_m_s: tuple[float, float] = (0.0, 0.0)   # east, north
     seed: int = 0
     capacity: int = 500
-    ready_after_s: float = 4.0      # vehicle seconds until it may arm (EKF and GPS ready)
+    ready_after_s: float | None = None  # vehicle s until the GPS fix; None: the flavour's
     acceptance_radius_m: float = 2.0
     step_s: float = 0.1             # physics step, vehicle seconds
     heartbeat_period_s: float = 1.0  # link seconds
@@ -107,8 +134,13 @@ class VehicleConfig:
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
         if not 1 <= self.sysid <= 255 or not 0 <= self.compid <= 255:
             raise ConfigError(f"sysid {self.sysid} / compid {self.compid} out of range")
-        if self.ready_after_s < 0 or self.acceptance_radius_m <= 0:
-            raise ConfigError("ready_after_s must be >= 0 and acceptance_radius_m > 0")
+        if self.ready_after_s is not None and not (math.isfinite(self.ready_after_s)
+                                                   and self.ready_after_s >= 0):
+            raise ConfigError(f"ready_after_s must be a finite number of seconds >= 0, got "
+                              f"{self.ready_after_s}")
+        if not self.acceptance_radius_m > 0:
+            raise ConfigError(f"acceptance_radius_m must be positive, got "
+                              f"{self.acceptance_radius_m}")
 
 
 @dataclass(frozen=True)
@@ -167,6 +199,8 @@ class Autopilot:
         self._on_step = on_step
         self._auto_disarm_s = (self.flavour.auto_disarm_s if cfg.auto_disarm_s is None
                                else cfg.auto_disarm_s)
+        self._ready_after_s = (self.flavour.ready_after_s if cfg.ready_after_s is None
+                               else float(cfg.ready_after_s))
         self._link_t0: float | None = None
         self._link_now = 0.0
         self._sim_s = 0.0
@@ -186,6 +220,9 @@ class Autopilot:
         self._geo_cache: tuple[int, tuple[float, float]] | None = None
         self._ready_announced = False
         self._ignored: set[str] = set()
+        self._rc_us: dict[int, tuple[int, float]] = {}  # channel -> (PWM us, vehicle s set)
+        self._switch_position: int | None = None  # the mode switch's established position
+        self._switch_pending: tuple[int, float] | None = None  # (position, vehicle s seen)
 
     # ------------------------------------------------------------------ public state
 
@@ -195,8 +232,19 @@ class Autopilot:
         return self._sim_s
 
     @property
+    def ready_after_s(self) -> float:
+        """Vehicle seconds from boot to the GPS fix (the configured or the flavour's)."""
+        return self._ready_after_s
+
+    @property
     def ready(self) -> bool:
-        return self._sim_s >= self.config.ready_after_s
+        """It may arm, and it knows where home is."""
+        return self._sim_s >= self._ready_after_s
+
+    @property
+    def has_fix(self) -> bool:
+        """It knows where it is (GPS fix): half way through the wait to arm."""
+        return self._sim_s >= 0.5 * self._ready_after_s
 
     @property
     def position(self) -> tuple[float, float, float]:
@@ -224,7 +272,10 @@ class Autopilot:
             out = self.server.receive(msg, src=src, now_s=now_s)
             if kind == "MISSION_SET_CURRENT" and any(
                     m.get_type() == "MISSION_CURRENT" for m in out):
-                self.navigator.complete = False  # a finished mission goes on from there
+                self._current_item_set()
+                # The confirmation carries the state that follows (ArduPilot: NOT_STARTED).
+                out = [self.server.mission_current_message()
+                       if m.get_type() == "MISSION_CURRENT" else m for m in out]
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             if self._for_me(msg):
                 out = self._command(self._normalise(msg, src))
@@ -237,6 +288,9 @@ class Autopilot:
         elif kind == "REQUEST_DATA_STREAM":
             if self._for_me(msg):
                 self._request_data_stream(msg)
+        elif kind == "RC_CHANNELS_OVERRIDE":
+            if self._for_me(msg):
+                self._rc_override(msg)
         elif kind == "TIMESYNC":
             if msg.tc1 == 0:
                 out = [mav.MAVLink_timesync_message(int(now_s * 1e9), msg.ts1)]
@@ -313,7 +367,7 @@ class Autopilot:
 
     def _after_step(self) -> None:
         body = self.body
-        if not self._ready_announced and self.ready:
+        if not self._ready_announced and self.has_fix:
             self._ready_announced = True
             if self.flavour.home_at_seq0:
                 self._text(mav.MAV_SEVERITY_INFO, "EKF3 IMU0 is using GPS")
@@ -325,7 +379,11 @@ class Autopilot:
                 self._disarm("auto disarm on the ground")
         else:
             self._ground_since = None
+        self._rc_step()
         self._update_mission_state()
+        current = self._mission_current(force=False)
+        if current is not None:  # every change, even one between two polls
+            self._outbox.append(current)
         if self.armed or not body.landed:
             self._emit_sample()
 
@@ -334,7 +392,8 @@ class Autopilot:
             if kind is NavEvent.REACHED:
                 self._outbox.append(mav.MAVLink_mission_item_reached_message(int(value)))
             elif kind is NavEvent.TEXT:
-                self._text(mav.MAV_SEVERITY_INFO, str(value))
+                severity, text = value  # type: ignore[misc]
+                self._text(severity, text)
             elif kind is NavEvent.TOUCHDOWN:
                 self._touchdown("mission")
             elif kind is NavEvent.COMPLETE:
@@ -380,10 +439,13 @@ class Autopilot:
             self._mission_revision = revision
             self._mission_started = False
         in_mission = self.mode.behaviour is Behaviour.MISSION
-        if in_mission and self.armed and not self.navigator.complete:
+        nav = self.navigator
+        if in_mission and self.armed and not nav.complete and not nav.waiting:
             self._mission_started = True
-        if self.navigator.complete:
+        if nav.complete:
             state = mav.MISSION_STATE_COMPLETE
+        elif nav.waiting:
+            state = mav.MISSION_STATE_NOT_STARTED  # ArduPilot: stopped until MISSION_START
         elif in_mission and self.armed:
             state = mav.MISSION_STATE_ACTIVE
         elif self._mission_started:
@@ -413,13 +475,13 @@ class Autopilot:
         elif mode.behaviour is Behaviour.LAND:
             self._land = Land(self.body)
         elif mode.behaviour is Behaviour.MISSION:
-            self.navigator.restart_if_complete()
+            self.navigator.start()
 
     def _try_mode(self, mode: Mode) -> str | None:
         """Enter ``mode``; None on success, else the reason told to the pilot."""
         if mode is self.mode:
             return None
-        if mode.name not in _NO_POSITION_MODES and not self.ready:
+        if mode.name not in _NO_POSITION_MODES and not self.has_fix:
             return f"Mode change to {mode.name} failed: requires position"
         if mode.behaviour is Behaviour.MISSION:
             if self.server.mission_total in (0, 0xFFFF):
@@ -444,7 +506,7 @@ class Autopilot:
             return None
         if not force:
             if not self.ready:
-                return self.flavour.prearm_text
+                return self._prearm_text()
             if not self.mode.armable:
                 return self.flavour.not_armable_text
         self.armed = True
@@ -455,6 +517,13 @@ class Autopilot:
         self.server.set_home(lat, lon, alt)
         logger.info("armed in %s at %.7f, %.7f, %.2f m", self.mode.name, lat, lon, alt)
         return None
+
+    def _prearm_text(self) -> str:
+        # The flavour's reasons follow one another over the wait (ArduPilot: no position
+        # estimate, then no home).
+        texts = self.flavour.prearm_texts
+        phase = int(self._sim_s / self._ready_after_s * len(texts)) if self._ready_after_s else 0
+        return texts[min(phase, len(texts) - 1)]
 
     def _disarm(self, why: str) -> None:
         if self.armed:
@@ -563,15 +632,22 @@ class Autopilot:
             return self._refuse(f"Mission start: item {first} not in list")
         result, extra = self._change_mode(self.flavour.mode_for(Behaviour.MISSION), "mission")
         if result == mav.MAV_RESULT_ACCEPTED:
-            self.navigator.restart_if_complete()
+            self.navigator.start()
+            self._update_mission_state()
         return result, extra
 
     def _cmd_set_mission_current(self, cmd: _Command) -> tuple[int, list[Message]]:
+        if not self.flavour.set_current_command:
+            return mav.MAV_RESULT_UNSUPPORTED, []  # PX4 1.18: use MISSION_SET_CURRENT
         seq = cmd.i(0, default=-1)
         if not self.server.set_current(seq):
             return self._refuse(f"Mission item {seq} not in list")
-        self.navigator.complete = False
+        self._current_item_set()
         return mav.MAV_RESULT_ACCEPTED, [self._mission_current(force=True)]
+
+    def _current_item_set(self) -> None:
+        self.navigator.current_item_set()
+        self._update_mission_state()
 
     def _cmd_rtl(self, cmd: _Command) -> tuple[int, list[Message]]:
         return self._change_mode(self.flavour.mode_for(Behaviour.RTL), "RTL")
@@ -604,8 +680,11 @@ class Autopilot:
         return mav.MAV_RESULT_ACCEPTED, []
 
     def _cmd_request_message(self, cmd: _Command) -> tuple[int, list[Message]]:
-        msg = self._build(cmd.i(0, default=-1))
+        msg_id = cmd.i(0, default=-1)
+        msg = self._build(msg_id)
         if msg is None:
+            if msg_id == mav.MAVLINK_MSG_ID_HOME_POSITION:
+                return self.flavour.no_home_result, []  # no home until it may arm
             return mav.MAV_RESULT_FAILED, []
         return mav.MAV_RESULT_ACCEPTED, [msg]
 
@@ -613,7 +692,10 @@ class Autopilot:
         return mav.MAV_RESULT_ACCEPTED, [self._autopilot_version()]
 
     def _cmd_get_home(self, cmd: _Command) -> tuple[int, list[Message]]:
-        return mav.MAV_RESULT_ACCEPTED, [self._home_position()]
+        msg = self._home_position()
+        if msg is None:
+            return self.flavour.no_home_result, []
+        return mav.MAV_RESULT_ACCEPTED, [msg]
 
     def _cmd_set_message_interval(self, cmd: _Command) -> tuple[int, list[Message]]:
         msg_id, interval_us = cmd.i(0, default=-1), cmd.i(1)
@@ -683,6 +765,69 @@ class Autopilot:
             else:
                 self.streams.set_interval(msg_id, None)
 
+    def _rc_override(self, msg: Message) -> None:
+        now = self._sim_s
+        moved = False
+        for ch in range(1, _RC_OVERRIDE_CHANNELS + 1):
+            value = getattr(msg, f"chan{ch}_raw")
+            if value == _RC_UNCHANGED:
+                continue
+            if value == _RC_RELEASE:
+                self._rc_us.pop(ch, None)
+                continue
+            before = self._rc_us.get(ch)
+            self._rc_us[ch] = (value, now)
+            takeover_us = self.flavour.stick_takeover_us
+            if (ch in _STICK_CHANNELS and takeover_us is not None
+                    and abs(value - _RC_CENTRE_US) > takeover_us
+                    and (before is None or before[0] != value)):
+                moved = True
+        if moved:
+            self._stick_takeover()
+
+    def _stick_takeover(self) -> None:
+        # PX4's COM_RC_OVERRIDE: sticks moved in an auto mode give the pilot Position mode.
+        flavour = self.flavour
+        if (not self.armed or flavour.stick_takeover_mode is None
+                or self.mode.name not in flavour.stick_takeover_modes):
+            return
+        reason = self._try_mode(flavour.mode_by_name(flavour.stick_takeover_mode))
+        if reason is None:
+            self._text(mav.MAV_SEVERITY_INFO, "Pilot took over using sticks")
+        else:
+            logger.info("stick takeover refused: %s", reason)
+
+    def _rc_step(self) -> None:
+        """Lapse old overrides; read ArduPilot's flight-mode switch (debounced)."""
+        if not self._rc_us:
+            return
+        now = self._sim_s
+        timeout = self.flavour.rc_override_timeout_s
+        for ch, (_us, set_s) in list(self._rc_us.items()):
+            if now - set_s > timeout:
+                del self._rc_us[ch]  # back to the radio, and there is none
+        ch = self.flavour.mode_channel
+        if ch is None or ch not in self._rc_us:
+            return
+        position = self.flavour.mode_switch_position(self._rc_us[ch][0])
+        if position is None or position == self._switch_position:
+            self._switch_pending = None
+            return
+        if self._switch_pending is None or self._switch_pending[0] != position:
+            self._switch_pending = (position, now)
+            return
+        if now - self._switch_pending[1] < _MODE_SWITCH_DEBOUNCE_S - 1e-9:
+            return
+        # A new position, held long enough: the mode changes once, not at every message.
+        self._switch_position = position
+        self._switch_pending = None
+        mode = self.flavour.mode_by_name(self.flavour.mode_slots[position])
+        reason = self._try_mode(mode)
+        if reason is not None:
+            self._text(mav.MAV_SEVERITY_WARNING, reason)
+        else:
+            logger.info("mode switch position %d: %s", position + 1, mode.name)
+
     # ------------------------------------------------------------------ messages
 
     def _drain(self, out: list[Message]) -> list[Message]:
@@ -748,22 +893,28 @@ class Autopilot:
                                              base, self.mode.custom_mode, status, 3)
 
     def _sys_status(self) -> Message:
-        health = _SENSORS if self.ready else _SENSORS & ~_NEEDS_FIX
+        health = _SENSORS if self.has_fix else _SENSORS & ~_NEEDS_FIX
         return mav.MAVLink_sys_status_message(_SENSORS, _SENSORS, health, 200, 12600, -1, 100,
                                               0, 0, 0, 0, 0, 0, 0, 0, 0)
 
     def _gps_raw_int(self) -> Message:
+        if not self.has_fix:
+            # No fix: nothing known, the accuracies and course "unknown".
+            return mav.MAVLink_gps_raw_int_message(
+                int(self._sim_s * 1e6), mav.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, _UINT16_MAX,
+                _UINT16_MAX, 0, _UINT16_MAX, 0, 0, 0, 0, 0, 0, 0)
         lat, lon = self._geodetic()
         ve, vn, _ = self.body.velocity_m_s
-        fix = mav.GPS_FIX_TYPE_3D_FIX if self.ready else mav.GPS_FIX_TYPE_NO_FIX
         return mav.MAVLink_gps_raw_int_message(
-            int(self._sim_s * 1e6), fix, round(lat * 1e7), round(lon * 1e7),
+            int(self._sim_s * 1e6), mav.GPS_FIX_TYPE_3D_FIX, round(lat * 1e7), round(lon * 1e7),
             round(self.body.alt_m * 1000), 80, 120, round(math.hypot(ve, vn) * 100),
-            round(self.body.heading_deg * 100) % 36000, 12 if self.ready else 0,
+            round(self.body.heading_deg * 100) % 36000, 12,
             round(self.body.alt_m * 1000), 500, 800, 100, 0, 0)
 
     def _global_position_int(self) -> Message:
-        lat, lon = self._geodetic()
+        # Without the GPS fix both autopilots say latitude and longitude 0; the barometer
+        # still gives the altitudes.
+        lat, lon = self._geodetic() if self.has_fix else (0.0, 0.0)
         ve, vn, vu = self.body.velocity_m_s
         return mav.MAVLink_global_position_int_message(
             self._time_boot_ms(), round(lat * 1e7), round(lon * 1e7),
@@ -795,7 +946,9 @@ class Autopilot:
             state = mav.MAV_LANDED_STATE_IN_AIR
         return mav.MAVLink_extended_sys_state_message(mav.MAV_VTOL_STATE_MC, state)
 
-    def _home_position(self) -> Message:
+    def _home_position(self) -> Message | None:
+        if not self.ready:
+            return None  # no home until it may arm
         lat, lon, alt = self.home_position
         he, hn, ha = self.home
         return mav.MAVLink_home_position_message(

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
+import math
 import signal
 import sys
 import time
@@ -78,6 +79,16 @@ def _positive(text: str) -> float:
     return v
 
 
+def _seconds(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of seconds >= 0")
+    return v
+
+
 def _link(text: str) -> LinkUrl:
     try:
         return LinkUrl.parse(text)
@@ -102,6 +113,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="horizontal cruise speed (default 5 m/s)")
     parser.add_argument("--speedup", type=_positive, default=1.0, metavar="X",
                         help="simulated time runs X times faster than real time (default 1)")
+    parser.add_argument("--ready-after", type=_seconds, default=None, metavar="S",
+                        help="vehicle seconds from start to the GPS fix: until then arming is "
+                             "refused, latitude/longitude read 0 and there is no home "
+                             "(default: the flavour's, ArduPilot 20, PX4 5)")
     parser.add_argument("--loss", type=_probability, default=0.0, metavar="P",
                         help="drop each datagram, in and out, with probability P")
     parser.add_argument("--duplicate", type=_probability, default=0.0, metavar="P",
@@ -151,7 +166,8 @@ def _run(args: argparse.Namespace) -> int:
     faults = FaultConfig(loss=args.loss, duplicate=args.duplicate, reorder=args.reorder,
                          delay_s=args.delay_ms / 1000.0)
     config = VehicleConfig(flavour=args.flavour, home=tuple(args.home), speed_m_s=args.speed,
-                           speedup=args.speedup, wind_m_s=tuple(args.wind), seed=args.seed)
+                           speedup=args.speedup, wind_m_s=tuple(args.wind), seed=args.seed,
+                           ready_after_s=args.ready_after)
     urls = args.link or [LinkUrl.parse(DEFAULT_LINK)]
     with contextlib.ExitStack() as stack:
         writer = None

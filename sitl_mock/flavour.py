@@ -1,10 +1,15 @@
 """What differs between the ArduPilot-like and the PX4-like vehicle (see MAVLINK.md).
 
 A :class:`Flavour` is a frozen table of conventions; the mission server, the command handler
-and the navigator read it instead of testing the flavour's name.
+and the navigator read it instead of testing the flavour's name. ArduPilot's flight-mode
+channel (RC channel 5) selects one of six mode slots by its PWM, in ArduCopter's bands:
 
 >>> ARDUPILOT.mode_by_name("AUTO").custom_mode, PX4.mode_by_name("AUTO_MISSION").custom_mode
 (3, 67371008)
+>>> [ARDUPILOT.mode_switch_position(pwm) for pwm in (1000, 1230, 1231, 1500, 1749, 1750)]
+[0, 0, 1, 3, 4, 5]
+>>> ARDUPILOT.mode_slots[3], PX4.mode_switch_position(1500)
+('AUTO', None)
 """
 
 from __future__ import annotations
@@ -39,6 +44,12 @@ class Mode:
     armable: bool = True
 
 
+# Upper PWM bound (us) of each of ArduCopter's six flight-mode switch positions (read_6pos_switch).
+_MODE_SWITCH_BANDS_US = (1230, 1360, 1490, 1620, 1749)
+# RC inputs outside these (us) are errors, and the mode switch ignores them (RC_MIN/MAX_LIMIT_PWM).
+_RC_VALID_US = (800, 2200)
+
+
 def _px4_mode(main: int, sub: int = 0) -> int:
     # PX4 packs main_mode into bits 16-23 and sub_mode into bits 24-31 of custom_mode.
     return (main << 16) | (sub << 24)
@@ -48,7 +59,9 @@ def _px4_mode(main: int, sub: int = 0) -> int:
 class Flavour:
     """The conventions of one autopilot family.
 
-    Times are seconds of the link clock (see :mod:`sitl_mock.mission_server`).
+    The mission protocol's times are seconds of the link clock (see
+    :mod:`sitl_mock.mission_server`); the vehicle's (readiness, auto-disarm, RC override) are
+    seconds of the vehicle's own clock (see :mod:`sitl_mock.autopilot`).
     """
 
     name: str
@@ -71,8 +84,23 @@ class Flavour:
     auto_disarm_s: float          # disarm after this long armed on the ground (0 = never)
     needs_takeoff_item: bool      # AUTO refused on the ground unless the mission starts with one
     streams_by_default: bool      # telemetry flows before anyone asks for it
-    prearm_text: str
+    ready_after_s: float          # vehicle seconds from boot to the GPS fix (arming allowed)
+    prearm_texts: tuple[str, ...]  # why arming is refused before that, in turn over the wait
     not_armable_text: str
+    no_home_result: int           # COMMAND_ACK result of a home request before the fix
+    # Mission in flight (MAVLINK.md, ArduCopter 4.7 and PX4 1.18 in their SITL)
+    upload_resets_current: bool   # a completed upload makes item 0 current (PX4), in flight too
+    set_current_command: bool     # MAV_CMD_DO_SET_MISSION_CURRENT works (PX4: UNSUPPORTED)
+    restart_text: str | None      # said when the current waypoint changed under it (ArduPilot)
+    complete_until_start: bool    # a finished mission stays done until MISSION_START or AUTO
+    airborne_takeoff_flies_there: bool  # NAV_TAKEOFF in the air is flown to as a waypoint
+    # RC_CHANNELS_OVERRIDE
+    rc_override_timeout_s: float  # an overridden channel falls back after this (vehicle s)
+    mode_channel: int | None      # RC channel of the flight-mode switch (ArduPilot FLTMODE_CH)
+    mode_slots: tuple[str, ...]   # the modes of the six switch positions (FLTMODE1..6)
+    stick_takeover_us: int | None  # a stick this far from 1500 us leaves an AUTO mode (PX4)
+    stick_takeover_modes: frozenset[str]  # the modes the sticks take over from
+    stick_takeover_mode: str | None  # ... into this one
 
     def mode_by_name(self, name: str) -> Mode:
         for mode in self.modes:
@@ -97,6 +125,13 @@ class Flavour:
         if self.name == "px4":
             return self.mode_by_custom(_px4_mode(int(param2), int(param3)))
         return self.mode_by_custom(int(param2))
+
+    def mode_switch_position(self, pwm_us: int) -> int | None:
+        """The flight-mode switch position (0-5) at ``pwm_us``; None without a switch or if
+        the PWM is not a valid RC input."""
+        if self.mode_channel is None or not _RC_VALID_US[0] < pwm_us < _RC_VALID_US[1]:
+            return None
+        return sum(pwm_us > upper for upper in _MODE_SWITCH_BANDS_US)
 
     def mode_for(self, behaviour: Behaviour) -> Mode:
         """The flavour's usual mode for a behaviour (the first in its table)."""
@@ -136,8 +171,23 @@ ARDUPILOT = Flavour(
     auto_disarm_s=10.0,
     needs_takeoff_item=True,
     streams_by_default=False,
-    prearm_text="PreArm: Need Position Estimate",
+    # About 20 s in ArduCopter 4.7's SITL. Its pre-arm checks fail first (no position), then,
+    # those passed, the arming checks (no home yet).
+    ready_after_s=20.0,
+    prearm_texts=("PreArm: Need Position Estimate", "Arm: AHRS: waiting for home"),
     not_armable_text="Arm: Mode not armable",
+    no_home_result=mav.MAV_RESULT_FAILED,
+    upload_resets_current=False,
+    set_current_command=True,
+    restart_text="Auto mission changed, restarted command",
+    complete_until_start=True,
+    airborne_takeoff_flies_there=False,
+    rc_override_timeout_s=3.0,      # RC_OVERRIDE_TIME
+    mode_channel=5,
+    mode_slots=("STABILIZE", "ALT_HOLD", "LOITER", "AUTO", "RTL", "LAND"),
+    stick_takeover_us=None,
+    stick_takeover_modes=frozenset(),
+    stick_takeover_mode=None,
 )
 
 PX4 = Flavour(
@@ -170,8 +220,22 @@ PX4 = Flavour(
     auto_disarm_s=10.0,
     needs_takeoff_item=False,
     streams_by_default=True,
-    prearm_text="Arming denied: Resolve system health failures first",
+    ready_after_s=5.0,              # "a few seconds" in PX4 1.18's SITL
+    prearm_texts=("Preflight Fail: heading estimate not stable",),
     not_armable_text="Arming denied: not possible in this flight mode",
+    no_home_result=mav.MAV_RESULT_TEMPORARILY_REJECTED,
+    upload_resets_current=True,
+    set_current_command=False,
+    restart_text=None,
+    complete_until_start=False,
+    airborne_takeoff_flies_there=True,
+    rc_override_timeout_s=0.5,      # COM_RC_LOSS_T
+    mode_channel=None,
+    mode_slots=(),
+    stick_takeover_us=100,          # COM_RC_OVERRIDE: auto modes give way to the sticks
+    stick_takeover_modes=frozenset({"AUTO_LOITER", "AUTO_MISSION", "AUTO_TAKEOFF", "AUTO_RTL",
+                                    "AUTO_LAND"}),
+    stick_takeover_mode="POSCTL",
 )
 
 FLAVOURS = {f.name: f for f in (ARDUPILOT, PX4)}

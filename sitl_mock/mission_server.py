@@ -44,12 +44,15 @@ Flavour differences (see MAVLINK.md)
   MISSION_REQUEST (answer with MISSION_ITEM_INT); an unexpected seq gets MISSION_ACK
   INVALID_SEQUENCE and the upload goes on; the expected item is re-requested every 1 s, and
   the upload is cancelled after 8 s of silence. INT frames come back as their float-frame
-  numbers (6 as 3) and altitudes in whole centimetres.
+  numbers (6 as 3) and altitudes in whole centimetres. The current seq is kept across an
+  upload, even when the new mission is shorter (MISSION_CURRENT then reports a seq beyond
+  its end, as ArduCopter does).
 * PX4: the upload is atomic: items go to a second buffer that replaces the stored list only
-  when the last one arrives, so a failed upload keeps the old plan, and the item sent with
-  current=1 becomes current. Requests are MISSION_REQUEST_INT, re-sent every 250 ms; an
-  unexpected seq is dropped silently; the transfer is abandoned after 5 s of silence. A
-  duplicate of the last item after completion is answered with the ACK again.
+  when the last one arrives, so a failed upload keeps the old plan; the swap makes item 0
+  current, whatever current flags the items carry (in flight too, as PX4 1.18 does). Requests
+  are MISSION_REQUEST_INT, re-sent every 250 ms; an unexpected seq is dropped silently; the
+  transfer is abandoned after 5 s of silence. A duplicate of the last item after completion is
+  answered with the ACK again.
 * Both: a legacy MISSION_REQUEST in a download is answered with a legacy MISSION_ITEM, as both
   autopilots do. Deviations from PX4 kept for one contract: others are answered DENIED (PX4
   says ERROR or nothing) and a timed-out upload ends with OPERATION_CANCELLED (PX4 sends none).
@@ -249,7 +252,6 @@ class _Upload:
     last_request_s: float
     last_good_s: float
     buffer: list[MissionItem]
-    current_seq: int | None = None
 
 
 @dataclass
@@ -390,7 +392,8 @@ class MissionServer:
         return mav.MISSION_STATE_NOT_STARTED
 
     def mission_current_message(self) -> Message:
-        seq = min(self._current_seq, max(0, len(self._store[MISSION]) - 1))
+        # With a mission the seq is reported as it is, even past the end of a shorter upload.
+        seq = self._current_seq if self.mission_total not in (0, _UINT16_MAX) else 0
         return mav.MAVLink_mission_current_message(seq, self.mission_total, self.mission_state,
                                                    self.mission_mode)
 
@@ -502,8 +505,6 @@ class MissionServer:
                         mav.enums["MAV_MISSION_RESULT"][result].name)
             self._end_transfer()
             return [self._ack(src, up.mission_type, result)]
-        if item.current and up.mission_type == MISSION:
-            up.current_seq = item.seq
         item = self._as_stored(item)
         up.last_good_s = now_s
         if self.flavour.atomic_upload:
@@ -521,9 +522,10 @@ class MissionServer:
             # PX4 swaps the finished buffer in: the old plan stayed whole until now.
             self._store[up.mission_type] = list(up.buffer)
             self._changed(up.mission_type)
-            if up.mission_type == MISSION:
-                self._current_seq = up.current_seq if up.current_seq is not None else 0
-                self.mission_state_override = None
+        if up.mission_type == MISSION and self.flavour.upload_resets_current:
+            # PX4 starts a new mission from its first item; the current flags do not count.
+            self._current_seq = 0
+            self.mission_state_override = None
         self._end_transfer()
         self._completed = _Completed(up.partner, up.mission_type, up.count)
         out = [self._ack(up.partner, up.mission_type, mav.MAV_MISSION_ACCEPTED)]

@@ -2,15 +2,26 @@
 
 No MAVLink I/O and no clock: :meth:`Navigator.step` is called once per physics step with the
 body and the simulated time, and says where to fly (a :class:`Setpoint`) and what happened
-(:class:`NavEvent` s: an item reached, the mission complete, a touchdown). The mission is read
-from the :class:`~sitl_mock.mission_server.MissionServer` at every step, by its current seq, so
-a mission replaced in flight, or a new current item, is flown from the next step on.
+(:class:`NavEvent` s: an item reached, the mission complete, a touchdown, a text). The mission
+is read from the :class:`~sitl_mock.mission_server.MissionServer` at every step, by its current
+seq, so a mission replaced in flight, or a new current item, is flown from the next step on.
 
-Items flown: NAV_TAKEOFF (climb where it is), NAV_WAYPOINT and the loiters (param1 hold time,
-NAV_WAYPOINT param2 acceptance radius; latitude 0 and longitude 0 mean "here"), NAV_LAND (fly
-there, then descend), NAV_RETURN_TO_LAUNCH, DO_CHANGE_SPEED, DO_JUMP. Other DO_/CONDITION_
-items are passed over. MISSION_ITEM_REACHED is due for every NAV item once reached and its hold
-time is over (ArduPilot also reports NAV_TAKEOFF; so does PX4).
+Items flown: NAV_TAKEOFF (climb where it is; PX4, already in the air, flies to the item's
+position and altitude as to a waypoint, turning back if it had passed it), NAV_WAYPOINT and the
+loiters (param1 hold time, NAV_WAYPOINT param2 acceptance radius; latitude 0 and longitude 0
+mean "here"), NAV_LAND (fly there, then descend), NAV_RETURN_TO_LAUNCH, DO_CHANGE_SPEED,
+DO_JUMP. Other DO_/CONDITION_ items are passed over. MISSION_ITEM_REACHED is due for every NAV
+item once reached and its hold time is over (ArduPilot also reports NAV_TAKEOFF; so does PX4).
+
+A current item that changes under the vehicle (an upload in flight) is flown at once. ArduPilot
+restarts only a waypoint that way ("Auto mission changed, restarted command"); a takeoff, land
+or RTL in progress runs to its end first. A current seq past the end of the mission (an
+ArduPilot upload shorter than the current index) makes the vehicle hold where it is.
+
+After the last item the mission is complete and the vehicle holds. ArduPilot keeps it complete
+through uploads; a new current item then stops it at that item (:attr:`Navigator.waiting`,
+reported NOT_STARTED) until :meth:`Navigator.start` (MISSION_START, or AUTO entered). PX4 flies
+on from a new current item, or from item 0 of a new upload, at once.
 """
 
 from __future__ import annotations
@@ -53,7 +64,7 @@ class NavEvent(enum.Enum):
     REACHED = "reached"        # value: the seq
     COMPLETE = "complete"      # the last item is done
     TOUCHDOWN = "touchdown"    # landed at the end of a LAND or RTL: disarm
-    TEXT = "text"              # value: a STATUSTEXT for the pilot
+    TEXT = "text"              # value: (MAV_SEVERITY, text) of a STATUSTEXT for the pilot
 
 
 def item_altitude_m(item: MissionItem, home_alt_m: float, ground_alt_m: float) -> float:
@@ -141,6 +152,7 @@ class Navigator:
         self.rtl_height_m = flavour.rtl_altitude_m if rtl_height_m is None else rtl_height_m
         self.speed_m_s: float | None = None      # DO_CHANGE_SPEED
         self.complete = False
+        self.waiting = False                     # stopped at the current item until start()
         self._active: _Active | None = None
         self._hold: tuple[float, float, float] | None = None
         self._jumps: dict[int, int] = {}
@@ -155,6 +167,21 @@ class Navigator:
             self.complete = False
             self._active = None
             self._jumps.clear()
+
+    def start(self) -> None:
+        """MISSION_START or AUTO entered: from the first item if complete, else from the current."""
+        self.restart_if_complete()
+        self.waiting = False
+
+    def current_item_set(self) -> None:
+        """A new current item was set: a finished mission goes on from it, or waits there."""
+        if not self.complete:
+            return
+        self.complete = False
+        if self.flavour.complete_until_start:
+            # ArduPilot: the mission is stopped at that item until MISSION_START.
+            self.waiting = True
+            self._active = None
 
     def forget(self) -> None:
         """Leave the active item (another mode takes over); it is taken up again on return."""
@@ -179,7 +206,10 @@ class Navigator:
         if self.server.revision(MISSION) != self._revision:
             self._revision = self.server.revision(MISSION)
             self._jumps.clear()
-            self.complete = False
+            if not self.flavour.complete_until_start:
+                self.complete = False  # PX4 flies a new upload; ArduPilot's mission stays done
+        if self.waiting:
+            return self._hold_here(body), events
         for _ in range(64):  # DO items are done at once; DO_JUMP loops are bounded per step
             active = self._activate(body, home, events)
             if active is None or active.kind != "do":
@@ -205,8 +235,17 @@ class Navigator:
             self._active = None
             return None
         item = stored[seq]
-        if self._active is not None and self._active.seq == seq and self._active.item == item:
-            return self._active
+        active = self._active
+        if active is not None and active.seq == seq and active.kind != "do":
+            if active.item == item:
+                return active
+            restart_text = self.flavour.restart_text
+            if restart_text is not None:
+                # ArduCopter restarts the current command from the new mission only in its
+                # waypoint submode; a takeoff, land or RTL under way goes on as it was.
+                if active.kind != "goto":
+                    return active
+                events.append((NavEvent.TEXT, (mav.MAV_SEVERITY_CRITICAL, restart_text)))
         self._active = self._start(seq, item, body, home, events)
         return self._active
 
@@ -223,6 +262,9 @@ class Navigator:
         else:
             e, n = self.frame.to_local(item.latitude_deg, item.longitude_deg)
         if cmd == mav.MAV_CMD_NAV_TAKEOFF:
+            if not body.landed and self.flavour.airborne_takeoff_flies_there:
+                # PX4 in the air flies to the takeoff point as to a waypoint: no reach on the spot.
+                return _Active(seq, item, "goto", (e, n, alt), self.acceptance_radius_m, 0.0)
             alt = max(alt, body.alt_m) if not body.landed else alt
             return _Active(seq, item, "takeoff", (body.east_m, body.north_m, alt), 0.0, 0.0)
         if cmd == mav.MAV_CMD_NAV_LAND:
@@ -298,7 +340,8 @@ class Navigator:
     def _finish(self, active: _Active) -> list[tuple[NavEvent, object]]:
         events: list[tuple[NavEvent, object]] = [(NavEvent.REACHED, active.seq)]
         if self.flavour.home_at_seq0:
-            events.append((NavEvent.TEXT, f"Reached command #{active.seq}"))
+            events.append((NavEvent.TEXT, (mav.MAV_SEVERITY_INFO,
+                                           f"Reached command #{active.seq}")))
         self._go_to_seq(active.seq + 1, events)
         return events
 
@@ -309,7 +352,7 @@ class Navigator:
             self.complete = True
             events.append((NavEvent.COMPLETE, None))
             if self.flavour.home_at_seq0:
-                events.append((NavEvent.TEXT, "Mission complete"))
+                events.append((NavEvent.TEXT, (mav.MAV_SEVERITY_INFO, "Mission complete")))
         self._active = None
 
     def _hold_here(self, body: Body) -> Setpoint:

@@ -92,7 +92,8 @@ class Pilot:
     """A ground station at GCS driving an Autopilot on a fake link clock.
 
     Every message goes through pymavlink both ways. ``self.seen`` keeps everything the
-    vehicle sent, with the link time it was sent at.
+    vehicle sent, with the link time it was sent at. ``send(msg, who=OTHER)`` and
+    ``command(..., who=OTHER)`` speak as a second client on the same link.
     """
 
     def __init__(self, autopilot, gcs: tuple[int, int] = GCS) -> None:
@@ -101,6 +102,7 @@ class Pilot:
         self.now = 0.0
         self.vehicle_codec = Codec(sysid=autopilot.config.sysid, compid=autopilot.config.compid)
         self.gcs_codec = Codec(sysid=gcs[0], compid=gcs[1])
+        self._codecs = {gcs: self.gcs_codec}
         self.seen: list[tuple[float, object]] = []
         self._take(self.ap.poll(self.now))
 
@@ -109,8 +111,11 @@ class Pilot:
         self.seen += [(self.now, m) for m in got]
         return got
 
-    def send(self, msg) -> list:
-        (parsed,) = self.vehicle_codec.parse(self.gcs_codec.pack(msg))
+    def send(self, msg, who: tuple[int, int] | None = None) -> list:
+        who = who or self.gcs
+        if who not in self._codecs:
+            self._codecs[who] = Codec(sysid=who[0], compid=who[1])
+        (parsed,) = self.vehicle_codec.parse(self._codecs[who].pack(msg))
         src = (parsed.get_srcSystem(), parsed.get_srcComponent())
         return self._take(self.ap.receive(parsed, src=src, now_s=self.now))
 
@@ -135,14 +140,14 @@ class Pilot:
         raise AssertionError(f"nothing matched within {timeout_s} s of link time")
 
     def command(self, command: int, *params: float, use_int: bool = False, frame: int = 6,
-                x: int = 0, y: int = 0):
+                x: int = 0, y: int = 0, who: tuple[int, int] | None = None):
         """COMMAND_LONG (or COMMAND_INT); returns (ack, other messages)."""
         p = list(params) + [0.0] * (7 - len(params))
         if use_int:
             msg = mav.MAVLink_command_int_message(1, 1, frame, command, 0, 0, *p[:4], x, y, p[6])
         else:
             msg = mav.MAVLink_command_long_message(1, 1, command, 0, *p)
-        out = self.send(msg)
+        out = self.send(msg, who)
         acks = [m for m in out if m.get_type() == "COMMAND_ACK" and m.command == command]
         assert len(acks) == 1, [m.get_type() for m in out]
         return acks[0], [m for m in out if m is not acks[0]]
@@ -153,10 +158,12 @@ class Pilot:
     def texts(self) -> list[str]:
         return [m.text for m in self.of_type("STATUSTEXT")]
 
-    def upload(self, items: list, mission_type: int = 0) -> None:
-        """A clean upload of MISSION_ITEM_INT messages; asserts it is accepted."""
-        out = self.send(count(len(items), mission_type))
+    def upload(self, items: list, mission_type: int = 0) -> list:
+        """A clean upload of MISSION_ITEM_INT messages; asserts it is accepted; all answers."""
+        answers = out = self.send(count(len(items), mission_type))
         for it in items:
             out = self.send(it)
+            answers = answers + out
         acks = [m for m in out if m.get_type() == "MISSION_ACK"]
         assert acks and acks[-1].type == 0, [m.get_type() for m in out]
+        return answers

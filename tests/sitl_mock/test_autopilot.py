@@ -1,4 +1,5 @@
-"""The vehicle without a socket: identity, telemetry, commands, modes and flight.
+"""The vehicle without a socket: identity, telemetry, readiness, commands, modes, RC override,
+flight and missions changed in flight.
 
 A fake link clock drives it (conftest.Pilot); nothing sleeps. The vehicle's own clock runs
 ``speedup`` times faster, so a mission flies in a few link seconds.
@@ -12,10 +13,11 @@ import math
 import pytest
 
 from sitl_mock.autopilot import Autopilot, VehicleConfig
+from sitl_mock.errors import ConfigError
 from sitl_mock.geo import LocalFrame
 from sitl_mock.mavlink import dialect as mav
 
-from .conftest import Pilot, item
+from .conftest import OTHER, Pilot, item
 
 HOME = (47.397742, 8.545594, 488.0)
 FRAME = LocalFrame(*HOME)
@@ -27,6 +29,9 @@ CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
 ARDUPILOT_MODES = {"STABILIZE": 0, "AUTO": 3, "GUIDED": 4, "LOITER": 5, "RTL": 6, "LAND": 9}
 PX4_MODES = {"AUTO_LOITER": (4, 3), "AUTO_MISSION": (4, 4), "AUTO_RTL": (4, 5),
              "AUTO_LAND": (4, 6), "POSCTL": (3, 0)}
+# ArduCopter's mode numbers of the six flight-mode switch positions the mock has.
+SWITCH_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "LOITER": 5, "AUTO": 3, "RTL": 6, "LAND": 9}
+RESTARTED = "Auto mission changed, restarted command"
 
 
 def vehicle(flavour="ardupilot", **kw) -> Pilot:
@@ -54,17 +59,23 @@ def mission(flavour, legs, takeoff_m=10.0):
     return items
 
 
+def until_ready(p: Pilot) -> None:
+    """Advance the link clock past the vehicle's GPS fix (its configured or flavour delay)."""
+    p.advance(max(0.0, p.ap.ready_after_s / p.ap.config.speedup - p.now) + 0.1)
+    assert p.ap.ready
+
+
 def ready_and_armed(p: Pilot) -> None:
-    p.advance(p.ap.config.ready_after_s / p.ap.config.speedup + 0.1)
+    until_ready(p)
     ack, _ = p.command(ARM, 1)
     assert ack.result == ACCEPTED
 
 
-def set_mode(p: Pilot, name: str):
+def set_mode(p: Pilot, name: str, who: tuple[int, int] | None = None):
     if p.ap.flavour.name == "px4":
         main, sub = PX4_MODES[name]
-        return p.command(SET_MODE, CUSTOM, main, sub)
-    return p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES[name])
+        return p.command(SET_MODE, CUSTOM, main, sub, who=who)
+    return p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES[name], who=who)
 
 
 def fly(p: Pilot, flavour: str, legs, **kw):
@@ -86,6 +97,31 @@ def local(p: Pilot) -> tuple[float, float, float]:
     return b.east_m, b.north_m, b.alt_m - HOME[2]
 
 
+def is_reached(seq: int):
+    return lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == seq
+
+
+def currents(msgs) -> list[tuple[int, int]]:
+    return [(m.seq, m.total) for m in msgs if m.get_type() == "MISSION_CURRENT"]
+
+
+# Where the vehicle is when an item on the way is reached: within its radius, plus one
+# physics step (polled every step, 0.01 link s at speedup 10) of 10 m/s.
+ON_THE_WAY_M = 2.0 + 1.0
+
+
+def next_beat(p: Pilot):
+    """The next HEARTBEAT (they come every link second)."""
+    got = p.until(lambda m: m.get_type() == "HEARTBEAT", 1.1)
+    return [m for m in got if m.get_type() == "HEARTBEAT"][-1]
+
+
+def rc(target=(1, 1), **channels: int):
+    """RC_CHANNELS_OVERRIDE with ``chN=PWM``; channels not named are UINT16_MAX (left alone)."""
+    values = [channels.get(f"ch{n}", 0xFFFF) for n in range(1, 9)]
+    return mav.MAVLink_rc_channels_override_message(*target, *values)
+
+
 # --------------------------------------------------------------------------- identity
 
 
@@ -101,7 +137,7 @@ def test_heartbeat_identity_at_1_hz(flavour, autopilot, mode):
     assert (hb.type, hb.autopilot, hb.custom_mode) == (mav.MAV_TYPE_QUADROTOR, autopilot, mode)
     assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     ready_and_armed(p)
-    p.advance(1.1)
+    p.until(lambda m: m.get_type() == "HEARTBEAT", 1.1)  # the next beat, before auto-disarm
     assert p.of_type("HEARTBEAT")[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
 
 
@@ -118,6 +154,7 @@ def test_autopilot_version_has_the_mission_int_capability(flavour):
 
 def test_home_position_on_request(flavour):
     p = vehicle(flavour)
+    until_ready(p)
     ack, extra = p.command(mav.MAV_CMD_REQUEST_MESSAGE, 242)
     assert ack.result == ACCEPTED
     (home,) = [m for m in extra if m.get_type() == "HOME_POSITION"]
@@ -205,7 +242,7 @@ def test_arming_is_refused_with_a_reason_until_the_vehicle_is_ready(flavour):
     ack, extra = p.command(ARM, 1)
     assert ack.result == FAILED
     texts = [m.text for m in extra if m.get_type() == "STATUSTEXT"]
-    prefix = "PreArm:" if flavour == "ardupilot" else "Arming denied"
+    prefix = "PreArm:" if flavour == "ardupilot" else "Preflight Fail:"
     assert texts and texts[0].startswith(prefix)
     assert not p.ap.armed
     p.advance(0.6)  # 6 vehicle seconds
@@ -216,7 +253,7 @@ def test_arming_is_refused_with_a_reason_until_the_vehicle_is_ready(flavour):
 def test_ardupilot_cannot_be_armed_in_auto():
     p = vehicle("ardupilot")
     p.upload(mission("ardupilot", [(0.0, 20.0, 10.0)]))
-    p.advance(1.0)
+    until_ready(p)
     ack, _ = set_mode(p, "AUTO")
     assert ack.result == ACCEPTED
     ack, extra = p.command(ARM, 1)
@@ -253,7 +290,7 @@ def test_ardupilot_modes_by_command_and_by_set_mode(name):
     for how in ("command", "message"):
         p = vehicle("ardupilot")
         p.upload(mission("ardupilot", [(0.0, 20.0, 10.0)]))
-        p.advance(1.0)
+        until_ready(p)
         if how == "command":
             ack, _ = p.command(SET_MODE, CUSTOM, ARDUPILOT_MODES[name])
         else:
@@ -268,7 +305,7 @@ def test_ardupilot_modes_by_command_and_by_set_mode(name):
 def test_px4_modes_by_command(name):
     p = vehicle("px4")
     p.upload(mission("px4", [(0.0, 20.0, 10.0)]))
-    p.advance(1.0)
+    until_ready(p)
     ack, _ = set_mode(p, name)
     assert ack.result == ACCEPTED
     p.advance(1.1)
@@ -278,7 +315,7 @@ def test_px4_modes_by_command(name):
 
 def test_mode_change_by_command_int(flavour):
     p = vehicle(flavour)
-    p.advance(1.0)
+    until_ready(p)
     name = "LOITER" if flavour == "ardupilot" else "POSCTL"
     mode = ARDUPILOT_MODES.get(name) or PX4_MODES[name][0]
     ack, _ = p.command(SET_MODE, CUSTOM, mode, use_int=True, frame=2)
@@ -298,9 +335,9 @@ def test_unknown_mode_and_modes_needing_position_before_ready_are_refused():
 
 def test_auto_needs_a_mission(flavour):
     p = vehicle(flavour)
-    p.advance(1.0)
-    ack, _ = p.command(mav.MAV_CMD_MISSION_START)
-    assert ack.result == FAILED
+    until_ready(p)
+    ack, extra = p.command(mav.MAV_CMD_MISSION_START)
+    assert ack.result == FAILED and "no mission" in extra[0].text
 
 
 def test_ardupilot_refuses_auto_on_the_ground_without_a_takeoff_item():
@@ -402,15 +439,27 @@ def test_acceptance_radius_and_hold_time_of_an_item(flavour):
     assert p.ap.body.north_m == pytest.approx(200.0, abs=0.01)  # it held there
 
 
-def test_set_current_in_flight_skips_ahead(flavour):
+def set_current(p: Pilot, how: str, seq: int) -> list:
+    """Set the current item by the message or the command; the MISSION_CURRENT answers."""
+    if how == "message":
+        out = p.send(mav.MAVLink_mission_set_current_message(1, 1, seq))
+    else:
+        ack, out = p.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, seq, use_int=how == "int",
+                             frame=mav.MAV_FRAME_MISSION)
+        assert ack.result == ACCEPTED
+    return [m for m in out if m.get_type() == "MISSION_CURRENT"]
+
+
+@pytest.mark.parametrize("flavour, how", [("ardupilot", "long"), ("ardupilot", "int"),
+                                          ("ardupilot", "message"), ("px4", "message")])
+def test_set_current_in_flight_skips_ahead(flavour, how):
     p = vehicle(flavour, speedup=10.0)
     legs = [(0.0, 60.0, 10.0), (60.0, 60.0, 10.0), (60.0, 0.0, 10.0)]
     last = fly(p, flavour, legs)
     first = 1 if flavour == "ardupilot" else 0
     p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == first, 20.0)
-    ack, extra = p.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, last)
-    assert ack.result == ACCEPTED
-    assert [m.seq for m in extra if m.get_type() == "MISSION_CURRENT"] == [last]
+    answers = set_current(p, how, last)
+    assert [(m.seq, m.mission_state) for m in answers] == [(last, mav.MISSION_STATE_ACTIVE)]
     p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 30.0)
     assert reached(p) == [first, last]
     assert math.dist(local(p), legs[-1]) <= 2.0 + 1e-6
@@ -425,8 +474,7 @@ def test_mission_replaced_in_flight_is_flown_from_the_current_item(flavour):
     # A companion replans: new legs to the west, then makes the first of them current.
     new = mission(flavour, [(-40.0, 40.0, 12.0), (-40.0, 120.0, 12.0)])
     p.upload(new)
-    ack, _ = p.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, first + 1)
-    assert ack.result == ACCEPTED
+    assert set_current(p, "message", first + 1)[0].seq == first + 1
     last = len(new) - 1
     p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 40.0)
     assert math.dist(local(p), (-40.0, 120.0, 12.0)) <= 2.0 + 1e-6
@@ -481,7 +529,7 @@ def test_mission_ending_with_land_disarms_on_the_ground(flavour):
 
 def test_guided_takeoff_and_goto_by_position_target():
     p = vehicle("ardupilot", speedup=20.0)
-    p.advance(1.0)
+    until_ready(p)
     assert set_mode(p, "GUIDED")[0].result == ACCEPTED
     assert p.command(ARM, 1)[0].result == ACCEPTED
     ack, _ = p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 12.0)
@@ -553,12 +601,388 @@ def test_home_moves_to_where_the_vehicle_is_armed():
     assert ack.result == ACCEPTED and extra[0].latitude == round(lat * 1e7)
 
 
-def test_mission_set_current_message_after_the_end_flies_again(flavour):
-    p = vehicle(flavour, speedup=20.0)
-    last = fly(p, flavour, [(0.0, 40.0, 10.0), (40.0, 40.0, 10.0)])
+def test_px4_mission_set_current_message_after_the_end_flies_again():
+    p = vehicle("px4", speedup=20.0)
+    last = fly(p, "px4", [(0.0, 40.0, 10.0), (40.0, 40.0, 10.0)])
     p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
-    out = p.send(mav.MAVLink_mission_set_current_message(1, 1, last - 1))
-    assert [m.seq for m in out if m.get_type() == "MISSION_CURRENT"] == [last - 1]
+    assert [m.seq for m in set_current(p, "message", last - 1)] == [last - 1]
     p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last - 1, 20.0)
     p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
     assert reached(p)[-2:] == [last - 1, last]
+
+
+@pytest.mark.parametrize("how", ["message", "long", "int"])
+def test_ardupilot_after_the_end_holds_and_a_new_current_item_waits_for_mission_start(how):
+    p = vehicle("ardupilot", speedup=20.0)
+    last = fly(p, "ardupilot", [(0.0, 40.0, 10.0), (40.0, 40.0, 10.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
+    p.advance(0.5)
+    done = p.of_type("MISSION_CURRENT")[-1]
+    assert (done.seq, done.mission_state) == (last, mav.MISSION_STATE_COMPLETE)
+    assert p.ap.mode.name == "AUTO" and math.dist(local(p), (40.0, 40.0, 10.0)) <= 2.0 + 1e-6
+    answers = set_current(p, how, last - 1)
+    assert [(m.seq, m.mission_state) for m in answers] == [
+        (last - 1, mav.MISSION_STATE_NOT_STARTED)]
+    here, since = local(p), p.now
+    p.advance(2.0)  # 40 vehicle seconds: nothing moves
+    assert local(p) == pytest.approx(here, abs=1e-9)
+    assert p.of_type("MISSION_ITEM_REACHED", since=since) == []
+    assert {m.mission_state for m in p.of_type("MISSION_CURRENT", since=since)} <= {
+        mav.MISSION_STATE_NOT_STARTED}
+    ack, _ = p.command(mav.MAV_CMD_MISSION_START)
+    assert ack.result == ACCEPTED
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
+    assert reached(p)[-3:] == [last, last - 1, last]  # flown again from the item set
+    assert math.dist(local(p), (40.0, 40.0, 10.0)) <= 2.0 + 1e-6
+
+
+def test_ardupilot_upload_after_the_end_keeps_it_complete_until_mission_start():
+    p = vehicle("ardupilot", speedup=20.0)
+    last = fly(p, "ardupilot", [(0.0, 40.0, 10.0)])
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == last, 20.0)
+    p.advance(0.2)
+    here, since = local(p), p.now
+    p.upload(mission("ardupilot", [(-40.0, 0.0, 10.0), (-40.0, -40.0, 10.0)]))
+    p.advance(1.0)
+    assert local(p) == pytest.approx(here, abs=1e-9)
+    assert p.of_type("MISSION_CURRENT")[-1].mission_state == mav.MISSION_STATE_COMPLETE
+    assert p.of_type("MISSION_ITEM_REACHED", since=since) == []
+    assert p.command(mav.MAV_CMD_MISSION_START)[0].result == ACCEPTED
+    p.until(lambda m: m.get_type() == "MISSION_ITEM_REACHED" and m.seq == 3, 20.0)
+    assert reached(p)[-3:] == [1, 2, 3]  # the new mission, from its first item
+    assert math.dist(local(p), (-40.0, -40.0, 10.0)) <= 2.0 + 1e-6
+
+
+# --------------------------------------------------------------------------- readiness (GPS fix)
+
+
+@pytest.mark.parametrize("flavour, ready_s, reasons", [
+    ("ardupilot", 20.0, ["PreArm: Need Position Estimate", "Arm: AHRS: waiting for home"]),
+    ("px4", 5.0, ["Preflight Fail: heading estimate not stable"]),
+])
+def test_arming_is_refused_for_the_flavours_first_seconds_with_its_reasons(flavour, ready_s,
+                                                                            reasons):
+    p = vehicle(flavour)  # speedup 10: a link step of 0.05 s is half a vehicle second
+    said = []
+    while True:
+        ack, extra = p.command(ARM, 1)
+        if ack.result == ACCEPTED:
+            break
+        assert ack.result == FAILED and p.now < 5.0
+        (text,) = [m for m in extra if m.get_type() == "STATUSTEXT"]
+        assert text.severity <= mav.MAV_SEVERITY_CRITICAL
+        said.append(text.text)
+        p.advance(0.05)
+    assert ready_s <= p.ap.sim_time_s <= ready_s + 0.6
+    assert [t for i, t in enumerate(said) if i == 0 or said[i - 1] != t] == reasons
+
+
+@pytest.mark.parametrize("bad", [-1.0, math.nan, math.inf])
+def test_ready_after_must_be_a_finite_number_not_below_zero(bad):
+    with pytest.raises(ConfigError, match="ready_after_s"):
+        VehicleConfig(ready_after_s=bad)
+
+
+def test_ready_after_overrides_the_flavours_delay(flavour):
+    assert vehicle(flavour, ready_after_s=0.0).command(ARM, 1)[0].result == ACCEPTED
+    p = vehicle(flavour, ready_after_s=30.0)
+    p.advance(2.9)
+    assert p.command(ARM, 1)[0].result == FAILED
+    p.advance(0.2)
+    assert p.command(ARM, 1)[0].result == ACCEPTED
+
+
+def test_no_position_before_the_gps_fix_and_no_home_before_it_may_arm(flavour):
+    p = vehicle(flavour)
+    for msg_id in (33, 24, 242):  # PX4 streams them anyway; ArduPilot once asked
+        assert p.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 200_000)[0].result == ACCEPTED
+    # the fix comes half way through the wait to arm
+    p.advance(0.5 * p.ap.ready_after_s / p.ap.config.speedup - 0.2)
+    assert not p.ap.has_fix
+    positions, fixes = p.of_type("GLOBAL_POSITION_INT"), p.of_type("GPS_RAW_INT")
+    assert positions and fixes
+    for pos in positions:
+        assert (pos.lat, pos.lon) == (0, 0)
+        assert (pos.alt, pos.relative_alt) == (488000, 0)  # altitudes still come
+    for gps in fixes:
+        assert (gps.fix_type, gps.satellites_visible, gps.lat, gps.lon) == (
+            mav.GPS_FIX_TYPE_NO_FIX, 0, 0, 0)
+    assert p.of_type("HOME_POSITION") == []
+    refused = FAILED if flavour == "ardupilot" else mav.MAV_RESULT_TEMPORARILY_REJECTED
+    for command, args in ((mav.MAV_CMD_REQUEST_MESSAGE, (242,)),
+                          (mav.MAV_CMD_GET_HOME_POSITION, ())):
+        ack, extra = p.command(command, *args)
+        assert ack.result == refused
+        assert [m for m in extra if m.get_type() == "HOME_POSITION"] == []
+    fix = p.now
+    p.advance(0.3)
+    assert p.ap.has_fix and not p.ap.ready
+    pos = p.of_type("GLOBAL_POSITION_INT", since=fix)[-1]
+    assert (pos.lat, pos.lon) == (473977420, 85455940)
+    gps = p.of_type("GPS_RAW_INT", since=fix)[-1]
+    assert gps.fix_type == mav.GPS_FIX_TYPE_3D_FIX and gps.satellites_visible > 0
+    assert (gps.lat, gps.lon) == (473977420, 85455940)
+    assert p.of_type("HOME_POSITION", since=fix) == []   # home only once it may arm
+    assert p.command(ARM, 1)[0].result == FAILED         # still refused
+    fix = p.now
+    p.advance(0.5 * p.ap.ready_after_s / p.ap.config.speedup + 0.3)
+    assert p.ap.ready
+    streamed = p.of_type("HOME_POSITION", since=fix)
+    assert streamed and (streamed[-1].latitude, streamed[-1].longitude) == (473977420, 85455940)
+    for command, args in ((mav.MAV_CMD_REQUEST_MESSAGE, (242,)),
+                          (mav.MAV_CMD_GET_HOME_POSITION, ())):
+        ack, extra = p.command(command, *args)
+        assert ack.result == ACCEPTED
+        assert [m.get_type() for m in extra] == ["HOME_POSITION"]
+
+
+# --------------------------------------------------------------------------- missions in flight
+
+
+def test_px4_upload_in_flight_makes_item_0_current_and_flies_back_to_the_takeoff_point():
+    p = vehicle("px4")
+    fly(p, "px4", [(0.0, 60.0, 10.0), (60.0, 60.0, 10.0)])  # 0 takeoff, 1, 2
+    p.until(is_reached(1), 20.0)
+    p.advance(0.2)
+    assert p.ap.body.east_m > 10.0  # on its way east to item 2
+    new = mission("px4", [(0.0, 60.0, 10.0), (60.0, 60.0, 10.0)])
+    new[0].current, new[2].current = 0, 1  # the flag on item 2 does not count on PX4
+    assert currents(p.upload(new)) == [(0, 3)]
+    p.advance(0.01)
+    (ve, vn, _), (e, n, _) = p.ap.body.velocity_m_s, local(p)
+    # At once back towards the takeoff point at (0, 0), at full speed.
+    assert (ve * -e + vn * -n) / math.hypot(e, n) == pytest.approx(10.0, abs=0.1)
+    p.until(is_reached(0), 20.0, step_s=0.01)
+    # Reached there, at its altitude: not on the spot where the upload found it.
+    assert math.dist(local(p), (0.0, 0.0, 10.0)) <= ON_THE_WAY_M
+    p.until(is_reached(2), 30.0)
+    assert reached(p) == [0, 1, 0, 1, 2]
+
+
+def test_px4_shorter_upload_in_flight_also_resets_to_item_0():
+    p = vehicle("px4")
+    fly(p, "px4", [(0.0, 40.0, 10.0), (40.0, 40.0, 10.0), (40.0, 80.0, 10.0)])  # 0..3
+    p.until(is_reached(2), 20.0)
+    answers = p.upload([wp(0, -30.0, 40.0, 12.0), wp(1, -30.0, 0.0, 12.0, current=1)])
+    assert currents(answers) == [(0, 2)]
+    p.until(is_reached(1), 30.0)
+    assert reached(p) == [0, 1, 2, 0, 1]
+    assert math.dist(local(p), (-30.0, 0.0, 12.0)) <= 2.0 + 1e-6
+
+
+@pytest.mark.parametrize("use_int", [False, True])
+def test_px4_answers_do_set_mission_current_unsupported_and_changes_nothing(use_int):
+    p = vehicle("px4")
+    fly(p, "px4", [(0.0, 60.0, 10.0), (60.0, 60.0, 10.0)])
+    p.until(is_reached(0), 20.0)
+    ack, extra = p.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, 2, use_int=use_int,
+                           frame=mav.MAV_FRAME_MISSION)
+    assert ack.result == mav.MAV_RESULT_UNSUPPORTED
+    assert [m for m in extra if m.get_type() == "MISSION_CURRENT"] == []
+    p.until(is_reached(1), 20.0)  # it flew on to item 1, not 2
+    assert reached(p) == [0, 1]
+    assert p.of_type("MISSION_CURRENT")[-1].seq == 2  # and then to 2, as planned
+    # The MISSION_SET_CURRENT message still works on PX4.
+    assert [m.seq for m in set_current(p, "message", 0)] == [0]
+    p.until(is_reached(0), 20.0)
+
+
+def test_ardupilot_upload_in_flight_keeps_the_index_and_restarts_that_command():
+    p = vehicle("ardupilot")
+    fly(p, "ardupilot", [(0.0, 80.0, 10.0), (80.0, 80.0, 10.0)])  # 0 home, 1 takeoff, 2, 3
+    p.until(is_reached(1), 20.0)
+    p.advance(0.3)
+    assert p.ap.body.velocity_m_s[1] > 5.0  # north, towards item 2
+    since = p.now
+    p.upload(mission("ardupilot", [(-60.0, 40.0, 10.0), (-60.0, 120.0, 10.0)]))
+    p.advance(0.01)
+    (ve, vn, _), (e, n, _) = p.ap.body.velocity_m_s, local(p)
+    # At once towards the new item 2, at full speed.
+    assert (ve * (-60.0 - e) + vn * (40.0 - n)) / math.hypot(-60.0 - e, 40.0 - n) == \
+        pytest.approx(10.0, abs=0.1)
+    said = [m for m in p.of_type("STATUSTEXT", since=since) if m.text == RESTARTED]
+    assert [m.severity for m in said] == [mav.MAV_SEVERITY_CRITICAL]
+    p.until(is_reached(2), 20.0, step_s=0.01)
+    assert math.dist(local(p), (-60.0, 40.0, 10.0)) <= ON_THE_WAY_M
+    assert {m.seq for m in p.of_type("MISSION_CURRENT", since=since)} == {3}  # no jump back
+    p.until(is_reached(3), 20.0)
+    assert reached(p) == [1, 2, 3]
+    assert math.dist(local(p), (-60.0, 120.0, 10.0)) <= 2.0 + 1e-6
+
+
+def test_ardupilot_says_it_restarted_once_per_upload_that_changes_the_current_item():
+    p = vehicle("ardupilot")
+    legs = [(0.0, 100.0, 10.0), (80.0, 100.0, 10.0)]
+    fly(p, "ardupilot", legs)
+    p.until(is_reached(1), 20.0)
+    p.upload(mission("ardupilot", legs))  # the same items: nothing to restart
+    p.advance(0.1)
+    p.upload(mission("ardupilot", [(10.0, 100.0, 10.0), (80.0, 100.0, 10.0)]))
+    p.advance(0.1)
+    p.upload(mission("ardupilot", [(10.0, 100.0, 10.0), (90.0, 100.0, 10.0)]))  # not item 2
+    p.advance(0.1)
+    p.upload(mission("ardupilot", [(20.0, 100.0, 10.0), (80.0, 100.0, 10.0)]))
+    p.advance(0.1)
+    assert p.texts().count(RESTARTED) == 2
+    p.until(is_reached(2), 20.0, step_s=0.01)
+    assert math.dist(local(p), (20.0, 100.0, 10.0)) <= ON_THE_WAY_M
+
+
+def test_ardupilot_upload_during_the_takeoff_lets_the_takeoff_finish_first():
+    p = vehicle("ardupilot", speedup=5.0)
+    fly(p, "ardupilot", [(0.0, 40.0, 10.0)], takeoff_m=20.0)
+    p.advance(0.5)  # climbing, item 1
+    assert 1.0 < local(p)[2] < 15.0
+    p.upload(mission("ardupilot", [(40.0, 0.0, 10.0)], takeoff_m=5.0))
+    p.until(is_reached(1), 20.0)
+    assert local(p)[2] == pytest.approx(20.0, abs=0.5)  # the takeoff it had started
+    assert RESTARTED not in p.texts()
+    p.until(is_reached(2), 20.0)
+    assert math.dist(local(p), (40.0, 0.0, 10.0)) <= 2.0 + 1e-6  # then the new mission
+
+
+def test_ardupilot_upload_shorter_than_the_current_index_leaves_seq_past_the_end_and_holds():
+    p = vehicle("ardupilot")
+    fly(p, "ardupilot", [(0.0, 40.0, 10.0), (0.0, 80.0, 10.0), (0.0, 120.0, 10.0)])
+    p.until(is_reached(2), 20.0)  # flying to item 3 of 4
+    p.upload(mission("ardupilot", [(40.0, 0.0, 10.0)]))  # home, takeoff, one waypoint
+    current = p.of_type("MISSION_CURRENT")[-1]
+    assert (current.seq, current.total) == (3, 2)
+    p.advance(0.1)
+    here, since = local(p), p.now
+    p.advance(2.0)
+    assert local(p) == pytest.approx(here, abs=1e-9)
+    assert p.of_type("MISSION_ITEM_REACHED", since=since) == []
+    assert p.ap.mode.name == "AUTO"
+    current = p.of_type("MISSION_CURRENT")[-1]
+    assert (current.seq, current.total) == (3, 2)
+
+
+def test_a_second_client_changes_the_mode_mid_mission(flavour):
+    p = vehicle(flavour)
+    last = fly(p, flavour, [(0.0, 100.0, 10.0)])
+    p.until(is_reached(last - 1), 20.0)
+    p.advance(0.2)
+    hold, auto = ("LOITER", "AUTO") if flavour == "ardupilot" else ("AUTO_LOITER", "AUTO_MISSION")
+    ack, _ = set_mode(p, hold, who=OTHER)
+    assert ack.result == ACCEPTED and (ack.target_system, ack.target_component) == OTHER
+    beat = next_beat(p)
+    assert beat.custom_mode == p.ap.flavour.mode_by_name(hold).custom_mode
+    here = local(p)
+    p.advance(1.0)
+    assert local(p) == pytest.approx(here, abs=1e-9)  # it holds
+    assert set_mode(p, auto)[0].result == ACCEPTED  # and the first client takes it back
+    p.until(is_reached(last), 20.0)
+
+
+# --------------------------------------------------------------------------- RC override
+
+
+@pytest.mark.parametrize("pwm, name", [
+    (1000, "STABILIZE"), (1230, "STABILIZE"), (1231, "ALT_HOLD"), (1360, "ALT_HOLD"),
+    (1361, "LOITER"), (1490, "LOITER"), (1491, "AUTO"), (1620, "AUTO"), (1621, "RTL"),
+    (1749, "RTL"), (1750, "LAND"), (2000, "LAND")])
+def test_ardupilot_channel_5_selects_the_mode_of_its_band(pwm, name):
+    p = vehicle("ardupilot")
+    p.upload(mission("ardupilot", [(0.0, 20.0, 10.0)]))
+    until_ready(p)
+    assert set_mode(p, "GUIDED")[0].result == ACCEPTED  # in no slot: every band is a change
+    assert p.send(rc(ch5=pwm), who=OTHER) == []  # no answer to an override
+    p.advance(0.1)
+    beat = next_beat(p)
+    assert beat.custom_mode == SWITCH_MODES[name]
+
+
+def test_ardupilot_mode_switch_acts_on_a_change_of_band_held_for_its_debounce():
+    # Speedup 1: the switch is read every physics step of 0.1 s, link and vehicle alike.
+    p = vehicle("ardupilot", speedup=1.0, ready_after_s=0.0)
+    p.send(rc(ch5=1300), who=OTHER)
+    p.advance(0.2)  # seen twice, 0.1 s apart
+    assert p.ap.mode.name == "STABILIZE"  # not yet: it must hold 0.2 s
+    p.advance(0.1)
+    assert p.ap.mode.name == "ALT_HOLD"
+    assert set_mode(p, "LOITER")[0].result == ACCEPTED
+    for pwm in (1300, 1320, 1240, 1360):  # the same band again and again: no change
+        p.send(rc(ch5=pwm), who=OTHER)
+        p.advance(0.3)
+    assert p.ap.mode.name == "LOITER"
+    p.send(rc(ch5=1700), who=OTHER)  # a blip into another band, shorter than the debounce
+    p.advance(0.2)
+    p.send(rc(ch5=1300), who=OTHER)
+    p.advance(0.5)
+    assert p.ap.mode.name == "LOITER"
+    p.send(rc(ch5=1700), who=OTHER)
+    p.advance(0.3)
+    assert p.ap.mode.name == "RTL"
+
+
+def test_ardupilot_mode_switch_refusal_is_told_once_and_the_mode_kept():
+    p = vehicle("ardupilot", ready_after_s=50.0)  # no position for a while
+    for _ in range(5):
+        p.send(rc(ch5=1400), who=OTHER)  # LOITER needs a position
+        p.advance(0.1)
+    said = [m for m in p.of_type("STATUSTEXT") if "LOITER" in m.text]
+    assert [m.text for m in said] == ["Mode change to LOITER failed: requires position"]
+    assert p.ap.mode.name == "STABILIZE"
+
+
+def test_ardupilot_sticks_releases_and_overrides_for_others_leave_the_mode():
+    p = vehicle("ardupilot")
+    fly(p, "ardupilot", [(0.0, 100.0, 10.0)])
+    p.until(is_reached(1), 20.0)
+    for msg in (rc(ch1=1900, ch2=1100, ch3=1000, ch4=2000), rc(target=(7, 1), ch5=1000),
+                rc(ch5=0), rc(ch5=0xFFFF)):
+        p.send(msg, who=OTHER)
+        p.advance(0.1)
+    assert p.ap.mode.name == "AUTO"
+    p.until(is_reached(2), 20.0)  # the mission went on
+
+
+@pytest.mark.parametrize("channel", [1, 2, 3, 4])
+def test_px4_a_stick_moved_in_an_auto_mode_hands_over_to_position_mode(channel):
+    p = vehicle("px4")
+    fly(p, "px4", [(0.0, 100.0, 10.0)])
+    p.until(is_reached(0), 20.0)
+    stick = f"ch{channel}"
+    # Centred, within 100 us, released, left alone; and channel 5 is no mode switch on PX4.
+    for values in ({stick: 1500}, {stick: 1600}, {stick: 1400}, {stick: 0}, {stick: 0xFFFF},
+                   {"ch5": 1000}):
+        p.send(rc(**values), who=OTHER)
+        p.advance(0.05)
+    assert p.ap.mode.name == "AUTO_MISSION"
+    out = p.send(rc(**{stick: 1601}), who=OTHER)
+    assert "Pilot took over using sticks" in [m.text for m in out if m.get_type() == "STATUSTEXT"]
+    here = local(p)
+    beat = next_beat(p)
+    assert beat.custom_mode == 3 << 16  # POSCTL
+    p.advance(1.0)
+    assert local(p) == pytest.approx(here, abs=1e-9)  # holds where it was taken over
+
+
+def test_px4_sticks_leave_a_disarmed_vehicle_alone():
+    p = vehicle("px4")
+    until_ready(p)
+    p.send(rc(ch1=1900), who=OTHER)
+    p.advance(0.2)
+    assert p.ap.mode.name == "AUTO_LOITER"
+    assert "Pilot took over using sticks" not in p.texts()
+
+
+# --------------------------------------------------------------------------- progress messages
+
+
+def test_mission_current_for_every_change_and_item_reached_once_per_item(flavour):
+    p = vehicle(flavour, speedup=40.0)
+    legs = [(0.0, 5.0 * n, 10.0) for n in range(1, 9)]  # 0.5 s legs: several per link poll
+    last = fly(p, flavour, legs)
+    p.until(is_reached(last), 20.0)
+    p.advance(0.5)
+    first = 1 if flavour == "ardupilot" else 0
+    assert reached(p) == list(range(first, last + 1))
+    seqs = [m.seq for m in p.of_type("MISSION_CURRENT")]
+    changes = [s for i, s in enumerate(seqs) if i == 0 or seqs[i - 1] != s]
+    assert changes[changes.index(first):] == list(range(first, last + 1))
+    assert p.of_type("MISSION_CURRENT")[-1].mission_state == mav.MISSION_STATE_COMPLETE
+    since = p.now
+    p.advance(2.0)
+    assert p.of_type("MISSION_ITEM_REACHED", since=since) == []  # sent once, not streamed

@@ -155,25 +155,33 @@ def test_mavsdk_mission_fence_and_rally_upload_and_download(flavour):
         assert len(mr.download_mission()) == len(mission)
 
 
-@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
-def test_mavsdk_position_telemetry(flavour):
-    with connected(flavour) as (system, _mock):
+# ArduPilot gets its fix after its own 20 s (2 s here); PX4 has it at once, to save the wait.
+@pytest.mark.parametrize("flavour, ready", [("ardupilot", []), ("px4", ["--ready-after", "0"])],
+                         ids=["ardupilot", "px4"])
+def test_mavsdk_position_telemetry(flavour, ready):
+    with connected(flavour, *ready) as (system, _mock):
         telemetry = Telemetry(system)
         if flavour == "ardupilot":
             telemetry.set_rate_position(5.0)  # ArduPilot streams nothing until asked
-        seen = wait_event(telemetry.subscribe_position, lambda p: True, 10.0, "a position")
+        # Latitude and longitude read 0 until the GPS fix, then the position.
+        seen = wait_event(telemetry.subscribe_position, lambda p: p.latitude_deg != 0.0, 10.0,
+                          "a position with the GPS fix")
+        assert all(p.latitude_deg == p.longitude_deg == 0.0 for p in seen[:-1])
         pos = seen[-1]
         assert (pos.latitude_deg, pos.longitude_deg) == pytest.approx(HOME[:2], abs=1e-7)
         assert pos.absolute_altitude_m == pytest.approx(488.0, abs=0.01)
-        # MAVSDK asks for HOME_POSITION once it has AUTOPILOT_VERSION; poll for its answer.
+        # MAVSDK asks for HOME_POSITION once it has AUTOPILOT_VERSION, and again every 2 s
+        # while it is refused (before the fix); poll for its answer.
         home = poll_until(telemetry.home, lambda h: not math.isnan(h.latitude_deg), 10.0,
                           "the home position")
         assert (home.latitude_deg, home.longitude_deg) == pytest.approx(HOME[:2], abs=1e-7)
 
 
-@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
-def test_mavsdk_arms_starts_the_mission_and_sees_it_to_the_last_item(flavour):
-    with connected(flavour) as (system, _mock):
+# PX4's own 5 s (0.5 s here); ArduPilot's shortened to 10 s (1 s): either is refused at first.
+@pytest.mark.parametrize("flavour, ready", [("ardupilot", ["--ready-after", "10"]), ("px4", [])],
+                         ids=["ardupilot", "px4"])
+def test_mavsdk_arms_starts_the_mission_and_sees_it_to_the_last_item(flavour, ready):
+    with connected(flavour, *ready) as (system, _mock):
         mr, action, telemetry = MissionRaw(system), Action(system), Telemetry(system)
         legs = [(0, 60, 15), (60, 60, 20), (60, 0, 15)]
         mission = mission_items(flavour, legs)

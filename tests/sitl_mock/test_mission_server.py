@@ -331,10 +331,27 @@ def test_px4_answers_a_repeated_last_item_with_the_ack_again():
     assert only(again, "MISSION_ACK").type == ACCEPTED
 
 
-def test_px4_makes_the_item_sent_as_current_the_current_one():
+def test_px4_upload_makes_item_0_current_whatever_the_current_flags():
     server = MissionServer(flavour="px4")
-    upload(Wire(server), [item(0), item(1), item(2, current=1)])
+    wire = Wire(server)
+    upload(wire, [item(0), item(1), item(2, current=1)])
+    assert server.current_seq == 0
+    wire.send(mav.MAVLink_mission_set_current_message(1, 1, 2), 1.0)
     assert server.current_seq == 2
+    # Again, and shorter: the swap resets to 0 whatever was current before.
+    upload(wire, [item(0), item(1, current=1)], t0=2.0)
+    assert server.current_seq == 0
+    assert server.mission_current_message().seq == 0
+
+
+def test_ardupilot_keeps_the_current_seq_across_a_shorter_upload():
+    server = MissionServer(flavour="ardupilot")
+    wire = Wire(server)
+    upload(wire, [item(0)] + [item(s, z=10.0 + s) for s in range(1, 5)])
+    assert server.set_current(3)
+    upload(wire, [item(0), item(1, current=1), item(2)], t0=1.0)
+    current = server.mission_current_message()
+    assert (server.current_seq, current.seq, current.total) == (3, 3, 2)  # past the end
 
 
 # --------------------------------------------------------------------------- downloads

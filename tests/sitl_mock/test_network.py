@@ -100,13 +100,17 @@ def test_first_heartbeat_says_who_it_is(gcs, flavour, autopilot):
 
 
 def test_arming_is_refused_at_first_with_a_prearm_text(gcs):
-    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "5"):
+    # The flavour's own delay (ArduPilot: 20 vehicle seconds, 2 s here), no --ready-after.
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "10"):
         gcs.expect("HEARTBEAT")
         ack = gcs.command(400, 1)
         assert ack.result == 4  # MAV_RESULT_FAILED
         text = gcs.expect("STATUSTEXT", where=lambda m: m.text.startswith("PreArm"))
         assert text.severity <= 3
         gcs.arm_when_ready()
+        # Asked for at once: the 1 Hz beat could come after the auto-disarm on the ground
+        # (10 vehicle seconds, 1 s here).
+        assert gcs.command(512, 0).result == 0  # MAV_CMD_REQUEST_MESSAGE HEARTBEAT
         gcs.expect("HEARTBEAT", where=lambda m: m.base_mode & 128)
 
 
@@ -151,7 +155,7 @@ def test_flown_track_goes_round_an_obstacle_and_never_enters_it(gcs, tmp_path):
     block = Polygon([(10, 10), (90, 10), (90, 90), (10, 90)])
     legs = [(0, 100, 15), (100, 100, 15)]
     with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "20",
-                      "--speed", "10", "--track", str(track)) as mock:
+                      "--speed", "10", "--ready-after", "2", "--track", str(track)) as mock:
         gcs.expect("HEARTBEAT")
         fly(gcs, legs)
         assert mock.stop() == 0
@@ -170,12 +174,72 @@ def test_flown_track_goes_round_an_obstacle_and_never_enters_it(gcs, tmp_path):
 def test_wind_flag_pushes_the_vehicle_off_its_line(gcs, tmp_path):
     track = tmp_path / "track.jsonl"
     with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup", "20",
-                      "--speed", "6", "--wind=4,0", "--seed", "3", "--track", str(track)) as mock:
+                      "--speed", "6", "--wind=4,0", "--seed", "3", "--ready-after", "2",
+                      "--track", str(track)) as mock:
         gcs.expect("HEARTBEAT")
         last = fly(gcs, [(0, 0, 10), (0, 150, 10)])
         assert mock.stop() == 0
     leg = [r for r in read_track(str(track)) if r["seq"] == last]
     assert max(abs(r["east_m"]) for r in leg) > 1.5
+
+
+@pytest.mark.parametrize("flavour, override, mode, text", [
+    ("ardupilot", {"chan5_raw": 1300}, 2, None),  # flight-mode channel: ALT_HOLD's band
+    ("px4", {"chan1_raw": 1700}, 3 << 16, "Pilot took over using sticks"),  # POSCTL
+])
+def test_rc_override_from_a_second_client_changes_the_mode(mavutil, flavour, override, mode,
+                                                           text):
+    pilot, other = Gcs(mavutil), Gcs(mavutil, sysid=246)
+    channels = [override.get(f"chan{n}_raw", 0xFFFF) for n in range(1, 9)]
+    try:
+        with running_mock("--link", f"udpout:127.0.0.1:{pilot.port}", "--link",
+                          f"udpout:127.0.0.1:{other.port}", "--flavour", flavour,
+                          "--ready-after", "0"):
+            pilot.expect("HEARTBEAT")
+            other.expect("HEARTBEAT")
+            if flavour == "px4":
+                pilot.arm_when_ready()  # the sticks take over from an AUTO mode only armed
+            # Sent as a ground station does, a few times a second, until the mode shows.
+            end = time.monotonic() + MAVLINK_SILENCE_S
+            beat, texts = None, []
+            while time.monotonic() < end and not (beat and beat.custom_mode == mode):
+                other.mav.rc_channels_override_send(1, 1, *channels)
+                msg = pilot.conn.recv_match(type=["HEARTBEAT", "STATUSTEXT"], blocking=True,
+                                            timeout=0.2)
+                if msg is not None and msg.get_type() == "STATUSTEXT":
+                    texts.append(msg.text)
+                elif msg is not None:
+                    beat = msg
+            assert beat is not None and beat.custom_mode == mode
+            if text is not None:
+                assert texts.count(text) == 1  # once, though the stick stays there
+    finally:
+        pilot.close()
+        other.close()
+
+
+def test_px4_upload_in_flight_resets_to_item_0(gcs):
+    plan = [(0, 40, 10), (40, 40, 10), (40, 80, 10)]
+    replan = [(-20, 60, 12), (-20, 100, 12)]
+
+    def items(legs):
+        return [(6, 16, *FRAME.to_geodetic(e, n), up, 0.0) for e, n, up in legs]
+
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--flavour", "px4",
+                      "--speedup", "20", "--speed", "10", "--ready-after", "0"):
+        gcs.expect("HEARTBEAT")
+        assert upload(gcs, items(plan)).type == 0
+        gcs.arm_when_ready()
+        assert gcs.command(300).result == 0  # MAV_CMD_MISSION_START
+        gcs.expect("MISSION_ITEM_REACHED", 30.0, lambda m: m.seq == 1)
+        assert upload(gcs, items(replan)).type == 0  # with current=1 on item 1: no matter
+        current = gcs.expect("MISSION_CURRENT", where=lambda m: m.total == len(replan))
+        assert current.seq == 0
+        assert gcs.expect("MISSION_ITEM_REACHED", 30.0).seq == 0  # the new item 0, first
+        assert gcs.expect("MISSION_ITEM_REACHED", 30.0).seq == 1
+        pos = gcs.expect("GLOBAL_POSITION_INT")
+        e, n = FRAME.to_local(pos.lat * 1e-7, pos.lon * 1e-7)
+        assert math.dist((e, n, pos.relative_alt / 1000), replan[-1]) <= 2.5
 
 
 # --------------------------------------------------------------------------- links
@@ -238,10 +302,10 @@ def test_several_links_each_get_the_vehicle(mavutil):
     a, b = Gcs(mavutil), Gcs(mavutil, sysid=246)
     try:
         with running_mock("--link", f"udpout:127.0.0.1:{a.port}", "--link",
-                          f"udpout:127.0.0.1:{b.port}"):
+                          f"udpout:127.0.0.1:{b.port}", "--ready-after", "0"):
             assert a.expect("HEARTBEAT").get_srcSystem() == 1
             assert b.expect("HEARTBEAT").get_srcSystem() == 1
-            assert b.command(512, 242).result == 0
+            assert b.command(512, 242).result == 0  # home, known from the start here
     finally:
         a.close()
         b.close()
@@ -263,7 +327,8 @@ def test_blovl_sim_runs_the_same_mock(gcs):
 
 
 def test_delay_flag_delays_both_ways(gcs):
-    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--delay-ms", "200"):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--delay-ms", "200",
+                      "--ready-after", "0"):
         gcs.expect("HEARTBEAT")
         start = time.monotonic()
         assert gcs.command(512, 242).result == 0
