@@ -90,6 +90,9 @@ log = logging.getLogger(__name__)
 #: Replans for a blocked path come at most this often (a block that a new path cannot clear
 #: must not become an upload storm).
 _BLOCKED_SPACING_S = 0.3
+#: How long after the position fix to wait for HOME_POSITION before taking the vehicle's place
+#: on the ground as home.
+_HOME_WAIT_S = 1.0
 #: A heartbeat received this long after a mode change of ours shows the mode for certain.
 _MODE_SETTLE_S = 0.5
 
@@ -298,10 +301,12 @@ class Director:
         self._mission_since_s = -math.inf
         self._new_fence_ids: frozenset | None = None
         self._home_why = ""           # why the vehicle returns home (a safe action), or ""
-        self._after_return: list[Action] = []
+        self._queued: list[Action] = []
         self._safe_modes: list[str] = []
         self._safe_code = Exit.NO_PATH
         self._last_blocked_s = -math.inf
+        self._fix_s: float | None = None
+        self._home_assumed = False
 
     # -- input -------------------------------------------------------------------------------
 
@@ -478,6 +483,15 @@ class Director:
             return Command(Cmd.REQUEST_MESSAGE, (float(MsgId.HOME_POSITION), 0, 0, 0, 0, 0, 0),
                            "home position", retries=1)
         since = self._telemetry_since_s if self._telemetry_since_s is not None else now_s
+        if vs.has_fix and self._fix_s is None:
+            self._fix_s = now_s
+            self._home_asked_s = -math.inf  # ask for home again at once
+        if (vs.home_lla is None and vs.has_fix and vs.armed is False and vs.on_ground is not False
+                and now_s - self._fix_s > _HOME_WAIT_S):
+            # Autopilots report home only once they may arm, and set it where they arm: on
+            # the ground, that is where the vehicle is now.
+            vs.home_lla = vs.lla
+            self._home_assumed = True
         if not vs.has_fix or vs.home_lla is None or vs.armed is None \
                 or vs.mission_state is None:
             if now_s - since > self.cfg.fix_timeout_s:
@@ -493,8 +507,9 @@ class Director:
                 self._event("telemetry", "waiting for the vehicle's position fix", now_s)
             return None
         self._event("telemetry", f"position fix; home {vs.home_lla[0]:.7f}, "
-                    f"{vs.home_lla[1]:.7f}, {vs.home_lla[2]:.1f} m; {vs.mode}"
-                    f"{', armed' if vs.armed else ''}", now_s)
+                    f"{vs.home_lla[1]:.7f}, {vs.home_lla[2]:.1f} m"
+                    f"{' (where it stands: no HOME_POSITION yet)' if self._home_assumed else ''}"
+                    f"; {vs.mode}{', armed' if vs.armed else ''}", now_s)
         return self._situation(now_s)
 
     def _situation(self, now_s: float) -> Action | None:
@@ -697,8 +712,8 @@ class Director:
 
     def _following(self, now_s: float) -> Action | None:
         vs = self.vs
-        if self._after_return:
-            return self._after_return.pop(0)
+        if self._queued:
+            return self._queued.pop(0)
         if self._stand_back(now_s):
             return None
         if self._doubt is not None:
@@ -733,11 +748,22 @@ class Director:
             self._pending_extras = False
             return self._replan(now_s, "obstacles", "the obstacle file changed",
                                 trigger_s=self._extras_s or now_s)
+        if self._mission_ended(now_s):
+            return self._replan(now_s, "ended", "the vehicle ended its mission short of the "
+                                f"{self.goal}", trigger_s=vs.mission_current_s or now_s)
+        if self._climbing() is not None:
+            return None  # the autopilot's own vertical takeoff: a new path would not change it
         dev = deviation_m(self._remaining(self._seq()), 1, p)
         if dev > self.cfg.max_deviation_m:
             return self._replan(now_s, "deviation", f"{dev:.1f} m off the path",
                                 trigger_s=vs.position_s or now_s)
         return None
+
+    def _mission_ended(self, now_s: float) -> bool:
+        """The vehicle reports its mission complete (and holds) though it is not there."""
+        vs = self.vs
+        return (vs.mission_state == MissionState.COMPLETE and vs.mission_current_s is not None
+                and vs.mission_current_s > self._mission_since_s)
 
     def _seq(self) -> int:
         """The item the vehicle flies: as MISSION_CURRENT says, or, until it reports on the
@@ -877,7 +903,18 @@ class Director:
                 self._confirm = None  # no report: carry on; the audit watches totals
             return None
         self._confirm = None
-        if seq == expect or self.mission is None:
+        if self.mission is None:
+            return None
+        if vs.mission_state == MissionState.COMPLETE and not self._arrived(vs.position_enu):
+            # It finished the old mission while the new one went up (ArduPilot writes items one
+            # by one): it holds until told where to go on and to start again (MAVLINK.md).
+            nxt = self._next_unreached(expect)
+            self._event("restart", f"the vehicle ended the mission during the upload: "
+                        f"going on from item {nxt}", now_s)
+            self._queued = [Command(Cmd.MISSION_START, (0,) * 7, "mission start")]
+            self._last_seq = None
+            return SetCurrent(seq=nxt)
+        if seq == expect:
             return None
         if self.flavour == "px4" and seq is not None and seq <= self.mission.next_point_seq(0):
             return None  # PX4 starts again at 0 and passes DO items at once
@@ -888,6 +925,16 @@ class Director:
         self._event("set-current", f"the vehicle flies item {seq}, not {expect}: setting it",
                     now_s)
         return SetCurrent(seq=expect)
+
+    def _next_unreached(self, expect: int) -> int:
+        """The first item from ``expect`` on that the vehicle has not reached since the
+        upload, and that flies somewhere."""
+        m = self.mission
+        reached = set(self.vs.reached_since(self._mission_since_s))
+        for seq in range(expect, len(m.items)):
+            if m.points[seq] is not None and seq not in reached:
+                return seq
+        return m.last_nav
 
     def _arrive(self, now_s: float) -> Action | None:
         p = self.vs.position_enu
@@ -1132,10 +1179,10 @@ class Director:
                         waypoints=rp.path.waypoints.tolist(), items=n)
             if up.purpose == "return":
                 if self.flavour == "ardupilot":
-                    self._after_return = [SetCurrent(seq=rp.mission.first_new),
+                    self._queued = [SetCurrent(seq=rp.mission.first_new),
                                           Command(Cmd.MISSION_START, (0,) * 7, "mission start")]
                 else:
-                    self._after_return = [Command(Cmd.MISSION_START, (0,) * 7, "mission start")]
+                    self._queued = [Command(Cmd.MISSION_START, (0,) * 7, "mission start")]
                 self._confirm = None
             else:
                 self._confirm = (rp.mission.first_new, now_s)
