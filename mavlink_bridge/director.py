@@ -41,6 +41,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
+import re
 import time
 from collections import deque
 from collections.abc import Callable
@@ -90,6 +91,10 @@ log = logging.getLogger(__name__)
 #: Replans for a blocked path come at most this often (a block that a new path cannot clear
 #: must not become an upload storm).
 _BLOCKED_SPACING_S = 0.3
+#: What the autopilots say when a mission arrives (ArduPilot "Flight plan received", "Auto
+#: mission changed").
+_MISSION_TEXT = re.compile(r"flight plan received|mission (changed|received|uploaded)",
+                           re.IGNORECASE)
 #: How long after the position fix to wait for HOME_POSITION before taking the vehicle's place
 #: on the ground as home.
 _HOME_WAIT_S = 1.0
@@ -322,6 +327,9 @@ class Director:
         kind = type(msg).__name__
         if kind == "StatusText":
             self._event("vehicle", f"vehicle: {msg.text}", now_s, severity=msg.severity)
+            if _MISSION_TEXT.search(msg.text) and self._ours_settled(now_s):
+                # the vehicle says it took a mission, and not from us: read it back
+                self._doubt = f"the vehicle said {msg.text!r} with no upload of ours"
         elif kind == "GlobalPositionInt" and self.vs.position_enu is not None:
             self.track.append(self.vs.position_enu.copy())
             self._track_t.append(now_s)
@@ -669,14 +677,19 @@ class Director:
         """Disarmed after a landing this daemon asked for (a return home, a final land)."""
         return bool(self.path is not None and self.path.land) or self._final_started
 
+    def _ours_settled(self, now_s: float) -> bool:
+        """A mission of ours is in force, no upload of ours runs or just ended: what the
+        vehicle says about its mission now is not about one of ours."""
+        if self.mission is None or isinstance(self._pending, Upload):
+            return False
+        if self.phase not in (Phase.FOLLOWING, Phase.WAITING, Phase.STARTING, Phase.FINAL):
+            return False
+        return now_s >= self._grace_until_s
+
     def _mission_current(self, now_s: float) -> None:
         vs = self.vs
         m = self.mission
-        if m is None or self._pending is not None and isinstance(self._pending, Upload):
-            return
-        if self.phase not in (Phase.FOLLOWING, Phase.WAITING, Phase.STARTING, Phase.FINAL):
-            return
-        if now_s < self._grace_until_s:
+        if not self._ours_settled(now_s):
             return
         if vs.mission_total is not None and vs.mission_total != m.total:
             self._doubt = (f"MISSION_CURRENT says {vs.mission_total} items, the mission "

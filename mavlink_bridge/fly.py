@@ -309,8 +309,11 @@ def _execute(action: Any, session: Session, flavour: str, attempts: int, clock) 
         if action.fence_after is not None:
             parts.append(("fence", action.fence_after))
         t0 = clock()
+        # In flight the director tries once more itself (from a new plan) and then holds:
+        # an upload that retries for seconds lets the vehicle fly on towards what blocked it.
+        tries = attempts if action.purpose == "initial" else 1
         try:
-            summary = upload_parts(session, parts, flavour=flavour, attempts=attempts)
+            summary = upload_parts(session, parts, flavour=flavour, attempts=tries)
         except UploadError as exc:
             done = getattr(exc, "verified_parts", ())
             mission_ok = "mission" in done

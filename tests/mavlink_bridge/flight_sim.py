@@ -72,6 +72,8 @@ class VehicleNet:
         self.clients: list[SimLink] = []
         self._next_poll_s = 0.0
         self._blackouts: list[tuple[float, float]] = []
+        #: messages of the vehicle for which this returns True are lost (a selective fault)
+        self.drop_out = lambda msg: False
 
     def blackout(self, start_s: float, duration_s: float) -> None:
         """Drop every datagram, both ways, from ``start_s`` for ``duration_s`` (fake seconds)."""
@@ -84,6 +86,8 @@ class VehicleNet:
         if self._dark():
             return
         for m in msgs:
+            if self.drop_out(m):
+                continue
             data = self.codec.pack(m)
             for c in self.clients:
                 c.down.send(data, self.now_s)

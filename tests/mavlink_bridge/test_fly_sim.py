@@ -9,6 +9,7 @@ flew comes from its own physics steps (``on_step``), not from the daemon's telem
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -47,7 +48,7 @@ class Flight:
         self.link = SimLink(self.net)
         self.session = Session(self.link, self.vehicle)
 
-    def __init__(self, flavour="ardupilot", *, scenario=SCENARIO, faults=Faults(),
+    def __init__(self, flavour="ardupilot", *, scenario=SCENARIO, faults=None,
                  wind=(0.0, 0.0), resume=None, obstacle_file=None, net=None, ap=None,
                  **config) -> None:
         self.flavour = flavour
@@ -58,7 +59,7 @@ class Flight:
                                          speed_m_s=10.0, wind_m_s=wind, seed=3),
                            on_step=self.samples.append)
         self.ap = ap
-        self.net = net or VehicleNet(ap, faults=faults, seed=11)
+        self.net = net or VehicleNet(ap, faults=faults or Faults(), seed=11)
         self.link = SimLink(self.net)
         self.vehicle = vehicle_of(ap)
         self.session = Session(self.link, self.vehicle)
@@ -254,9 +255,9 @@ def test_drifting_off_the_path_triggers_a_replan_no_more_often_than_the_interval
     d = f.director
     drift = [r for r in d.replans if r.reason == "deviation"]
     assert drift
-    times = [r.decided_s for r in d.replans]
-    assert all(b - a >= 2.0 - 1e-9 for a, b in zip(times, times[1:])
-               if d.replans[times.index(b)].reason == "deviation")
+    for prev, cur in itertools.pairwise(d.replans):
+        if cur.reason == "deviation":  # only a blocked path may come sooner
+            assert cur.decided_s - prev.decided_s >= 2.0 - 1e-9
     assert f.closest(SCENARIO.obstacles) >= SCENARIO.clearance - 1.0
 
 
@@ -488,3 +489,171 @@ def test_arming_refused_at_first_is_asked_again_saying_why():
     refusals = [line for line in f.lines if line.startswith("arming refused")]
     # the mock refuses arming for its first seconds, as ArduPilot does (MAVLINK.md)
     assert refusals and ("PreArm" in refusals[0] or "Arm" in refusals[0])
+
+
+# -- more triggers and failures -----------------------------------------------------------------
+
+def test_a_pop_up_around_the_vehicle_is_left_by_the_shortest_way_first(tmp_path):
+    path = tmp_path / "obstacles.json"
+    where = {}
+
+    def engulf(d, now_s):
+        if halfway(d) and not where:
+            p = d.vs.position_enu
+            where["p"] = p.copy()
+            # a no-fly volume appears with the vehicle 3 m inside its west face
+            x0 = p[0] - 3.0
+            path.write_text(json.dumps({"obstacles": [{
+                "id": "nfz", "footprint": [[x0, p[1] - 30], [x0 + 60, p[1] - 30],
+                                           [x0 + 60, p[1] + 30], [x0, p[1] + 30]],
+                "base": 0, "top": 400}]}))
+
+    f = Flight("ardupilot", obstacle_file=ObstacleFile(path, SCENARIO))
+    assert f.run(engulf) == Exit.ARRIVED
+    assert f.said("out of it by the shortest way first")
+    first = f.director.replans[0]
+    assert not first.path.checked[0] and first.path.checked[1:].all()
+
+
+def test_on_no_path_land_lands_where_the_ground_below_is_free(tmp_path):
+    from mavlink_bridge.replan import land_is_clear
+
+    path = tmp_path / "obstacles.json"
+
+    def cap(d, now_s):
+        # when the vehicle is over open ground (over a roof it holds instead: next test)
+        if halfway(d) and not path.exists() and land_is_clear(d.world, d.vs.position_enu)[0]:
+            path.write_text(json.dumps({"obstacles": [box("cap", SCENARIO.target[:2], 40.0,
+                                                          500.0)]}))
+
+    f = Flight("ardupilot", obstacle_file=ObstacleFile(path, SCENARIO), on_no_path="land")
+    assert f.run(cap) == Exit.NO_PATH
+    assert "commanded LAND" in f.director.exit[1]
+    assert f.ap.mode.name == "LAND"
+
+
+def test_on_no_path_land_over_a_roof_holds_instead(tmp_path):
+    from mavlink_bridge.replan import land_is_clear
+
+    path = tmp_path / "obstacles.json"
+
+    def cap(d, now_s):
+        p, v = d.vs.position_enu, d.vs.velocity_enu
+        # over a roof now and still in half a second (when the file has been read)
+        if d.phase is Phase.FOLLOWING and p is not None and not path.exists() \
+                and not land_is_clear(d.world, p)[0] and not land_is_clear(d.world, p + v)[0]:
+            path.write_text(json.dumps({"obstacles": [box("cap", SCENARIO.target[:2], 40.0,
+                                                          500.0)]}))
+
+    f = Flight("ardupilot", obstacle_file=ObstacleFile(path, SCENARIO), on_no_path="land")
+    assert f.run(cap) == Exit.NO_PATH
+    assert path.exists(), "the path never crossed a roof in this scenario"
+    assert "the ground below is not free" in f.director.exit[1]
+    assert f.ap.mode.name in ("BRAKE", "LOITER")
+
+
+def test_an_in_flight_upload_that_fails_twice_commands_hold(tmp_path):
+    path = tmp_path / "obstacles.json"
+    popped = []
+
+    def drop(d, now_s):
+        if halfway(d) and not popped:
+            popped.append(1)
+            # from now on the vehicle's item requests are lost (telemetry still comes)
+            f.net.drop_out = lambda m: m.get_type() in ("MISSION_REQUEST", "MISSION_REQUEST_INT")
+            centre = ahead_on_path(d, 80.0)
+            path.write_text(json.dumps({"obstacles": [box("p", centre[:2], 15.0, 200.0)]}))
+
+    f = Flight("ardupilot", obstacle_file=ObstacleFile(path, SCENARIO))
+    assert f.run(drop) == Exit.FAILED
+    assert "failed twice" in f.director.exit[1] and "commanded BRAKE" in f.director.exit[1]
+    assert f.said("upload failed")
+
+
+def test_a_stop_during_an_upload_lets_it_finish_verified(tmp_path):
+    """SIGTERM while a replanned mission goes up: the upload ends verified, then it exits;
+    the vehicle holds exactly that mission, never a truncated one."""
+    from mavlink_bridge.fly import StopFlag
+
+    path = tmp_path / "obstacles.json"
+    stop = StopFlag()
+    f = Flight("ardupilot", obstacle_file=ObstacleFile(path, SCENARIO))
+    d = f.director
+    observe = d.observe
+
+    def observe_and_signal(msg, now_s):
+        if isinstance(d._pending, Upload) and d._pending.purpose != "initial":
+            stop.reason = "SIGTERM"  # what the signal handler does
+        observe(msg, now_s)
+
+    d.observe = observe_and_signal
+
+    def drop(dd, now_s):
+        if halfway(dd) and not path.exists():
+            centre = ahead_on_path(dd, 80.0)
+            path.write_text(json.dumps({"obstacles": [box("p", centre[:2], 15.0, 200.0)]}))
+
+    code = run_flight(d, f.link, f.vehicle, f.session, console=Console(live=False),
+                      obstacle_file=f.obstacle_file, stop=stop, on_tick=drop)
+    assert code == Exit.TERMINATED
+    assert "flies on with its verified mission" in d.exit[1]
+    assert len(d.replans) == 1  # the upload the signal came in finished, verified
+    held = f.ap.server.stored(0)
+    assert len(held) == len(d.mission.items)
+    assert [(it.x, it.y, it.command) for it in held[1:]] == [
+        (it.x, it.y, it.command) for it in d.mission.items[1:]]
+
+
+def test_another_ground_station_uploading_a_mission_of_the_same_length_is_noticed():
+    f = Flight("ardupilot")
+    gcs = SimLink(f.net, ids=(255, 190), mav_type=MavType.GCS)
+    done = []
+
+    def other(d, now_s):
+        if halfway(d) and not done:
+            items = [it.replace(z=it.z + 7.0) if it.command == Cmd.NAV_WAYPOINT and it.seq > 0
+                     else it for it in d.mission.items]  # the same count, other altitudes
+            Session(gcs, f.vehicle).upload_verified(items)
+            done.append(f.net.now_s)
+
+    assert f.run(other) == Exit.STOOD_BACK
+    assert "another ground station" in f.director.exit[1]
+
+
+@pytest.mark.parametrize("flavour", FLAVOURS)
+def test_the_fence_never_holds_an_obstacle_the_path_flies_over(flavour, tmp_path):
+    """With --fence, every fence on the vehicle (checked after each upload) leaves out the
+    obstacles the rest of the path crosses in top view, pop-up and replans included."""
+    import shapely
+
+    path = tmp_path / "obstacles.json"
+
+    def drop(d, now_s):
+        if halfway(d) and not path.exists():
+            centre = ahead_on_path(d, 80.0)
+            path.write_text(json.dumps({"obstacles": [box("p", centre[:2], 15.0, 60.0)]}))
+
+    f = Flight(flavour, obstacle_file=ObstacleFile(path, SCENARIO), fence=True)
+    checks = []
+    original = f.director.complete
+
+    def complete(action, outcome, now_s):
+        original(action, outcome, now_s)
+        if isinstance(action, Upload) and outcome.ok:
+            d = f.director
+            fence = f.ap.server.items(1)
+            polys, k = [], 0
+            while k < len(fence):
+                n = int(fence[k].param1)
+                ring = np.array([[it.latitude_deg, it.longitude_deg, 0.0]
+                                 for it in fence[k:k + n]])
+                polys.append(shapely.Polygon(wgs84_to_enu(ring, ORIGIN)[:, :2]))
+                k += n
+            rest = np.concatenate([d.vs.position_enu[None], d.path.waypoints])
+            line = shapely.LineString(rest[:, :2])
+            checks.append((len(polys), sum(line.intersects(pg) for pg in polys)))
+
+    f.director.complete = complete
+    assert f.run(drop) == Exit.ARRIVED
+    assert checks and all(crossed == 0 for _, crossed in checks)
+    assert all(n > 0 for n, _ in checks)
