@@ -41,12 +41,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="benchmarks: the paper's Table 2, the Manhattan city, "
-                                     "mission upload",
+                                     "mission upload, replanning in flight",
                        description="Reproduce the paper's Table 2 protocol (random scenarios "
                                    "of 50..200 obstacles, 10 each) and print it beside the "
-                                   "paper's figures; optionally the Manhattan city and the "
-                                   "upload benchmark. Writes JSON with --json.")
-    b.add_argument("--suite", choices=("table2", "manhattan", "upload", "all"), default="table2")
+                                   "paper's figures; optionally the Manhattan city, the "
+                                   "upload benchmark and replanning in flight (the daemon on "
+                                   "the mock, one flight per scenario and trigger for every "
+                                   "10 --runs). Writes JSON with --json.")
+    b.add_argument("--suite", choices=("table2", "manhattan", "upload", "replan", "all"),
+                   default="table2")
     b.add_argument("--sizes", type=number_list(int, at_least=0),
                    default=(50, 75, 100, 125, 150, 175, 200), metavar="N,N,...", help="obstacle counts (Table 2: 50,75,...,200)")
     b.add_argument("--runs", type=number(int, above=0), default=10,
@@ -122,6 +125,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 for flavour in ("ardupilot", "px4") for loss in (0.0, 0.2)]
         results["upload"] = rows
         print(format_upload_table(rows))
+    if args.suite in ("replan", "all"):
+        from .bench_replan import flights_for_runs, format_replan_table, run_replan_benchmark
+
+        r = run_replan_benchmark(flights=flights_for_runs(args.runs),
+                                 progress=lambda line: print(line, file=sys.stderr))
+        results["replan"] = r
+        print(format_replan_table(r))
     if out is not None:
         planner.io.write_json_atomic(out, results)
         print(f"wrote {out}")

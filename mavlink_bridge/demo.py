@@ -30,6 +30,7 @@ from planner.scenario import point_prism_distance
 
 from .cli_args import number
 from .director import Director
+from .errors import BridgeInputError
 from .geodesy import wgs84_to_enu
 
 __all__ = ["DEMO_MISSION", "popup_obstacle", "register", "track_enu"]
@@ -136,6 +137,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--log", default=None, metavar="FILE", help="the flight log (JSON lines)")
     p.add_argument("--mission", default=str(DEMO_MISSION), metavar="SCENARIO",
                    help="the scenario to fly (default the bundled demo mission)")
+    p.add_argument("--workdir", default=None, metavar="DIR",
+                   help="keep the obstacle file, the mock's flown track (track.jsonl), its log "
+                        "and the daemon's state here (default a new temporary folder)")
     p.set_defaults(func=cmd_demo)
 
 
@@ -147,7 +151,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if scenario.origin is None:
         raise planner.ScenarioError(f"{args.mission}: the demo needs a scenario with an origin")
     o = scenario.origin
-    work = Path(tempfile.mkdtemp(prefix="blovl-demo-"))
+    if args.workdir:
+        work = Path(args.workdir)
+        try:
+            work.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BridgeInputError(f"--workdir {work}: cannot create it ({exc.strerror})"
+                                   ) from None
+    else:
+        work = Path(tempfile.mkdtemp(prefix="blovl-demo-"))
     obstacles = work / "obstacles.json"
     track = work / "track.jsonl"
     port = free_udp_port()

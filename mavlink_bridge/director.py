@@ -288,6 +288,7 @@ class Director:
         self._retry_at_s = -math.inf
         self._arm_first_s: float | None = None
         self._last_refusal = ""
+        self._refusal: tuple[str, float, int | None] | None = None
         self._streams_asked_s = -math.inf
         self._stream_queue: list[Command] = []
         self._telemetry_since_s: float | None = None
@@ -353,7 +354,7 @@ class Director:
         loop's clock), for the replan's detection time."""
         old = self.world.extras
         self.world = World(self.world.scenario, extras, target=self.home_above
-                           if self.goal == "home" else None)
+                           if self.goal == "home" else None, cache=self.world.cache)
         self._extras_version += 1
         added = len(extras.obstacles) - len(old.obstacles)
         what = [f"{len(extras.obstacles)} extra obstacles"]
@@ -621,6 +622,7 @@ class Director:
             return None
         if now_s < self._retry_at_s:
             return None
+        self._say_refusal(now_s)
         name, cmd = self._start_steps[0]
         if name == "arm" and self.vs.armed:
             self._start_steps.pop(0)
@@ -862,7 +864,7 @@ class Director:
                 fp = path_from(self.world, start, config=self.cfg.planner,
                                margin_m=self.cfg.margin_m)
         except (NoPathError, VerificationError) as exc:
-            return self._no_path(f"{reason} ({detail}) and no new path: {exc}", now_s)
+            return self._no_path(f"no path: {exc} (replanning because {detail})", now_s)
         plan_s = self.perf() - t0
         self._pending_extras = False  # this plan has the obstacle file's latest content
         mission = build_replan(self.mission, current_seq=self._seq(), fp=fp,
@@ -1120,27 +1122,35 @@ class Director:
                 self.flight_started = True
                 self.state_dirty = True
             return
-        reason = self._refusal_text(now_s) or ("no answer" if result is None
-                                                else mav_result_name(result))
-        if name == "arm":
-            if self._arm_first_s is None:
-                self._arm_first_s = now_s
-            if now_s - self._arm_first_s > self.cfg.arm_timeout_s:
-                self._finish(Exit.FAILED, f"the vehicle refused to arm for "
-                             f"{self.cfg.arm_timeout_s:g} s: {reason}", now_s)
-                return
-            if reason != self._last_refusal:
-                self._event("refused", f"arming refused: {reason}; asking again", now_s)
-            self._last_refusal = reason
-            self._retry_at_s = now_s + 1.0
+        # The vehicle's reason (a STATUSTEXT) comes just after its COMMAND_ACK: it is told when
+        # the command is asked again, a second later.
+        self._refusal = (cmd.purpose, now_s, result)
+        first = self._arm_first_s if name == "arm" else self._step_since_s
+        if name == "arm" and self._arm_first_s is None:
+            self._arm_first_s = first = now_s
+        if now_s - first > self.cfg.arm_timeout_s:
+            what = "the vehicle refused to arm" if name == "arm" else f"{cmd.purpose} refused"
+            self._finish(Exit.FAILED, f"{what} for {self.cfg.arm_timeout_s:g} s: "
+                         f"{self._refusal_reason(now_s)}", now_s)
             return
-        if now_s - self._step_since_s > self.cfg.arm_timeout_s:
-            self._finish(Exit.FAILED, f"{cmd.purpose} refused: {reason}", now_s)
-            return
-        if reason != self._last_refusal:
-            self._event("refused", f"{cmd.purpose} refused: {reason}; asking again", now_s)
-        self._last_refusal = reason
         self._retry_at_s = now_s + 1.0
+
+    def _refusal_reason(self, now_s: float) -> str:
+        _, at_s, result = self._refusal
+        return self._refusal_text(at_s) or ("no answer" if result is None
+                                            else mav_result_name(result))
+
+    def _say_refusal(self, now_s: float) -> None:
+        if self._refusal is None:
+            return
+        purpose, _, _ = self._refusal
+        reason = self._refusal_reason(now_s)
+        self._refusal = None
+        if reason != self._last_refusal:
+            what = "arming" if purpose == "arm" else purpose
+            self._event("refused", f"{what} refused: {reason}; asking again", now_s,
+                        reason=reason)
+        self._last_refusal = reason
 
     def _upload_done(self, up: Upload, outcome: UploadOutcome, now_s: float) -> None:
         rp = self._pending_replan

@@ -101,7 +101,7 @@ class ObstacleFile:
     ``on_error(text)`` is called once for each distinct invalid content.
     """
 
-    def __init__(self, path: str | os.PathLike, scenario: Scenario, *, period_s: float = 0.05,
+    def __init__(self, path: str | os.PathLike, scenario: Scenario, *, period_s: float = 0.01,
                  on_error: Callable[[str], None] | None = None) -> None:
         self.path = Path(path)
         self.scenario = scenario

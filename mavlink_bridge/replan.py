@@ -83,10 +83,13 @@ class World:
     """The scenario and the extras in force: the obstacles, the target, the constraints."""
 
     def __init__(self, scenario: Scenario, extras: Extras | None = None, *,
-                 target: Sequence[float] | None = None) -> None:
+                 target: Sequence[float] | None = None,
+                 cache: planner.PlanCache | None = None) -> None:
         self.scenario = scenario
         self.extras = extras or Extras()
         self.obstacles: tuple[Obstacle, ...] = scenario.obstacles + self.extras.obstacles
+        #: shared by every plan among these obstacles (their inflation)
+        self.cache = cache or planner.PlanCache()
         if target is not None:
             t = np.array(target, dtype=float)
         elif self.extras.target is not None:
@@ -116,7 +119,9 @@ class World:
         return World(self.scenario, extras)
 
     def with_target(self, target: Sequence[float]) -> World:
-        return World(self.scenario, self.extras, target=target)
+        w = World(self.scenario, self.extras, target=target, cache=self.cache)
+        w.obstacles = self.obstacles  # the same tuple: the cache still knows it
+        return w
 
     def scenario_for(self, start: Sequence[float], target: Sequence[float]) -> Scenario:
         """A scenario from ``start`` to ``target`` with every obstacle; ScenarioError when an
@@ -210,7 +215,7 @@ def _plan_leg(world: World, start: np.ndarray, target: np.ndarray, config: Plann
     except ScenarioError as exc:
         raise NoPathError(f"cannot plan from {np.round(start, 1).tolist()} to "
                           f"{np.round(target, 1).tolist()}: {exc}") from None
-    return planner.plan(scenario, config).waypoints
+    return planner.plan(scenario, config, cache=world.cache).waypoints
 
 
 def _checked(world: World, waypoints: np.ndarray, checked: np.ndarray, *,

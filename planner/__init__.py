@@ -7,7 +7,7 @@
 ([[0.0, 0.0, 20.0], [100.0, 0.0, 20.0]], 100.0)
 """
 
-from .api import plan, warm_up
+from .api import PlanCache, plan, warm_up
 from .config import PAPER_ANGLES_DEG, PLANNERS, PlannerConfig
 from .errors import NoPathError, PlanningError, ScenarioError, VerificationError
 from .free import free_point
@@ -17,6 +17,7 @@ from .scenario import Obstacle, Origin, Scenario, scenario_from_geojson
 
 __all__ = [
     "PAPER_ANGLES_DEG",
+    "PlanCache",
     "PLANNERS",
     "NoPathError",
     "Obstacle",

@@ -16,7 +16,7 @@ from .sections import Prisms, inflate
 from .verify import verify_path
 from .visibility import RingSet, segments_blocked
 
-__all__ = ["plan", "warm_up"]
+__all__ = ["PlanCache", "plan", "warm_up"]
 
 _PLANNERS = {"blovl2d": plan_blovl2d, "blovl3d": plan_blovl3d, "vg2d": plan_vg2d}
 
@@ -51,7 +51,36 @@ def _endpoints_outside(scenario: Scenario, prisms: Prisms, config: PlannerConfig
                 f"from the obstacle, or lower the clearance")
 
 
-def plan(scenario: Scenario, config: PlannerConfig | None = None) -> Plan:
+class PlanCache:
+    """Work that plans among the same obstacles can share: the inflated obstacles.
+
+    A companion that replans in flight plans again and again among the same (immutable)
+    obstacles, and inflating a city costs tens of milliseconds each time. The cache is the
+    caller's: it keeps the last few obstacle sets by the identity of their tuple and the
+    inflation distance.
+
+    >>> cache = PlanCache()
+    >>> s = Scenario(start=[0, 0, 20], target=[100, 0, 20])
+    >>> plan(s, cache=cache).length_m == plan(s, cache=cache).length_m
+    True
+    """
+
+    def __init__(self, size: int = 4) -> None:
+        self.size = size
+        self._entries: list[tuple[tuple, float, Prisms]] = []
+
+    def inflated(self, obstacles: tuple, distance: float) -> Prisms:
+        for obs, d, prisms in self._entries:
+            if obs is obstacles and d == distance:
+                return prisms
+        prisms = inflate(obstacles, distance)
+        # the entry holds the tuple itself, so its identity stays valid while it is cached
+        self._entries = [(obstacles, distance, prisms), *self._entries[:self.size - 1]]
+        return prisms
+
+
+def plan(scenario: Scenario, config: PlannerConfig | None = None, *,
+         cache: PlanCache | None = None) -> Plan:
     """Plan a path from ``scenario.start`` to ``scenario.target`` and verify it.
 
     Obstacles are inflated by the scenario's clearance plus ``config.margin_m``; the returned path
@@ -64,10 +93,14 @@ def plan(scenario: Scenario, config: PlannerConfig | None = None) -> Plan:
         when the planner finds no path (the message says why).
     VerificationError
         when a computed path fails verification (a planner bug; the path is not returned).
+
+    ``cache``: a :class:`PlanCache` shared by plans among the same obstacles.
     """
     config = config or PlannerConfig()
     t0 = time.perf_counter()
-    prisms = inflate(scenario.obstacles, scenario.clearance + config.margin_m)
+    distance = scenario.clearance + config.margin_m
+    prisms = (cache.inflated(scenario.obstacles, distance) if cache is not None
+              else inflate(scenario.obstacles, distance))
     _endpoints_outside(scenario, prisms, config)
     waypoints, stats = _PLANNERS[config.planner](scenario, prisms, config)
     waypoints = _drop_repeats(np.asarray(waypoints, dtype=float))

@@ -57,8 +57,14 @@ def free_point(point: Sequence[float], obstacles: Sequence[Obstacle], *, clearan
     clamped = p.copy()
     clamped[2] = min(max(p[2], float(min_alt)), hi)
     r = float(clearance) + float(margin_m) + _OUTSIDE_M
-    near = [o for o in obstacles
-            if shapely.distance(o.polygon, shapely.Point(p[0], p[1])) <= 2.5 * r + 1.0]
+    obstacles = list(obstacles)
+    if not obstacles:
+        return clamped
+    d = shapely.distance(np.array([o.polygon for o in obstacles], dtype=object),
+                         shapely.Point(p[0], p[1]))
+    near = [obstacles[k] for k in np.nonzero(d <= 2.5 * r + 1.0)[0]]
+    if not near:
+        return clamped
     prisms = inflate(near, r)
     if not np.any(_inside(prisms, clamped)):
         return clamped
