@@ -17,12 +17,12 @@ from .scenario import Obstacle, Origin, Scenario, scenario_from_geojson
 
 __all__ = [
     "PAPER_ANGLES_DEG",
-    "PlanCache",
     "PLANNERS",
     "NoPathError",
     "Obstacle",
     "Origin",
     "Plan",
+    "PlanCache",
     "PlannerConfig",
     "PlanningError",
     "Scenario",

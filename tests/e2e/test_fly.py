@@ -22,6 +22,7 @@ from mavlink_bridge.demo import DEMO_MISSION, popup_obstacle
 from planner import Obstacle
 from planner.io import write_json_atomic
 from planner.scenario import point_prism_distance
+from sitl_mock.track import read_track
 from tests.e2e.flying import (
     FlyProcess,
     Relay,
@@ -30,7 +31,6 @@ from tests.e2e.flying import (
     last_path,
     small_scenario,
 )
-from sitl_mock.track import read_track
 from tests.sitl_mock.procs import Gcs, free_udp_port, running_mock
 
 pytestmark = pytest.mark.network
@@ -68,8 +68,9 @@ def test_blovl_demo_flies_through_wind_and_a_pop_up_and_writes_its_picture(tmp_p
     """The README's first command (ArduPilot, wind, a pop-up halfway), checked against the
     track the mock flew."""
     work = tmp_path / "work"
+    # at 15 m/s instead of the demo's 10 (the speedup stays 5), to keep the suite short
     run = subprocess.run([sys.executable, "-m", "mavlink_bridge", "demo", "--workdir",
-                          str(work), "--plot", str(tmp_path / "demo.png")],
+                          str(work), "--plot", str(tmp_path / "demo.png"), "--speed", "15"],
                          capture_output=True, text=True, timeout=180, check=False,
                          cwd=tmp_path)
     out = run.stdout + run.stderr
@@ -186,7 +187,7 @@ def test_a_mode_change_by_the_pilot_makes_it_stand_back(flavour, gcs, tmp_path):
                       "--ready-after", "6"):
         fly = FlyProcess(fly_args(scenario_file, port, tmp_path), tmp_path / "log.jsonl")
         try:
-            fly.event("reached", 40.0, where=lambda r: r["seq"] >= 2)
+            fly.event("reached", 40.0, where=lambda r: r["seq"] >= 1)  # in the air
             gcs.expect("HEARTBEAT")  # (a UDP ground station learns the vehicle's address)
             assert gcs.command(176, *params).result == 0
             assert fly.wait(10.0) == 4, fly.output
@@ -212,7 +213,7 @@ def test_another_ground_station_uploading_with_mavsdk_makes_it_stand_back(flavou
                       "--ready-after", "6"):
         fly = FlyProcess(fly_args(scenario_file, port, tmp_path), tmp_path / "log.jsonl")
         try:
-            fly.event("reached", 40.0, where=lambda r: r["seq"] >= 2)
+            fly.event("reached", 40.0, where=lambda r: r["seq"] >= 1)  # in the air
             config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
             with Mavsdk(config) as sdk:
                 assert sdk.add_any_connection(f"udpin://127.0.0.1:{sdk_port}") == \
@@ -249,7 +250,7 @@ def test_an_obstacle_it_cannot_avoid_commands_hold_and_exits_3(flavour, gcs, tmp
         fly = FlyProcess(fly_args(scenario_file, port, tmp_path, "--obstacles-file",
                                   str(obstacles_file)), tmp_path / "log.jsonl")
         try:
-            fly.event("reached", 40.0, where=lambda r: r["seq"] >= 3)
+            fly.event("reached", 40.0, where=lambda r: r["seq"] >= 2)
             x, y = s.target[:2]
             write_json_atomic(obstacles_file, {"obstacles": [{
                 "id": "cap", "footprint": [[x - 40, y - 40], [x + 40, y - 40], [x + 40, y + 40],

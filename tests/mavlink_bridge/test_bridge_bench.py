@@ -50,7 +50,7 @@ def test_replan_benchmark_times_every_replan_of_both_triggers(tmp_path, monkeypa
         city)
     monkeypatch.setattr(bench_replan, "_scenario_file", lambda name: city)
     small = functools.partial(bench_replan.run_replan_benchmark, scenarios=("demo-150",),
-                              speedup=10.0, popup_period_s=1.0)
+                              speedup=15.0, popup_period_s=0.7)
     monkeypatch.setattr(bench_replan, "run_replan_benchmark", small)
     out = tmp_path / "bench.json"
     assert cli.main(["bench", "--suite", "replan", "--runs", "1", "--json", str(out)]) == 0

@@ -7,7 +7,8 @@ import importlib
 
 import pytest
 
-MODULES = ["protocol", "geodesy", "mission", "verify", "transfer", "link"]
+MODULES = ["protocol", "geodesy", "mission", "verify", "transfer", "link", "command", "modes",
+           "telemetry", "replan", "flight_mission", "obstacle_file"]
 
 
 @pytest.mark.parametrize("name", MODULES)
