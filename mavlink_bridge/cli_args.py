@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 
 def number(kind: type, *, above: float | None = None,
@@ -40,3 +41,18 @@ def number_list(kind: type, *, at_least: float | None = None
         return vals
 
     return parse
+
+
+def writable_file(path: str, what: str, error: type[Exception], *,
+                  suffix: str | None = None) -> Path:
+    """``path`` as an output file: its folder exists, it is not a folder, it ends with
+    ``suffix`` if given; ``error`` names the flag and the path otherwise."""
+    p = Path(path)
+    if suffix is not None and p.suffix.lower() != suffix:
+        raise error(f"{what} {path}: must end with {suffix}")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise error(f"{what} {path}: folder {parent} does not exist")
+    if p.is_dir():
+        raise error(f"{what} {path}: is a folder")
+    return p

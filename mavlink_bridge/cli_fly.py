@@ -27,7 +27,7 @@ import numpy as np
 import planner
 from planner import Obstacle, PlannerConfig, ScenarioError
 
-from .cli_args import number
+from .cli_args import number, writable_file
 from .cli_link import add_link_args, connect, flavour_for, signing_key
 from .director import SAFE_ACTIONS, Director, Exit, FlyConfig
 from .errors import BridgeInputError
@@ -132,17 +132,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _writable_file(path: str | None, what: str, *, suffix: str | None = None) -> Path | None:
-    if path is None:
-        return None
-    p = Path(path)
-    if suffix is not None and p.suffix.lower() != suffix:
-        raise BridgeInputError(f"{what} {path}: must end with {suffix}")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise BridgeInputError(f"{what} {path}: folder {parent} does not exist")
-    if p.is_dir():
-        raise BridgeInputError(f"{what} {path}: is a folder")
-    return p
+    return None if path is None else writable_file(path, what, BridgeInputError, suffix=suffix)
 
 
 def fly_config(args: argparse.Namespace) -> FlyConfig:

@@ -11,17 +11,11 @@ import planner
 from planner import PlannerConfig, ScenarioError
 from planner.config import EXTENSION_RULES
 
-from .cli_args import number, number_list
+from .cli_args import number, number_list, writable_file
 
 
 def _writable(path: str, what: str) -> Path:
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise ScenarioError(f"{what} {path}: folder {parent} does not exist")
-    if p.is_dir():
-        raise ScenarioError(f"{what} {path}: is a folder")
-    return p
+    return writable_file(path, what, ScenarioError)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

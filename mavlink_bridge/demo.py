@@ -12,7 +12,6 @@ any obstacle along the track the mock flew.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import socket
 import subprocess
@@ -27,6 +26,7 @@ import planner
 from planner import Obstacle
 from planner.io import write_json_atomic
 from planner.scenario import point_prism_distance
+from sitl_mock.track import read_track
 
 from .cli_args import number
 from .director import Director
@@ -194,14 +194,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             mock.kill()
         mock_log.close()
     d = getattr(prep, "fly_result", None)
-    records = []
-    if track.exists():
-        with open(track, encoding="utf-8") as f:
-            for line in f:
-                try:
-                    records.append(json.loads(line))
-                except json.JSONDecodeError:
-                    break
+    records = read_track(str(track)) if track.exists() else []
     flown = track_enu([r for r in records if not r["landed"]], o)
     obstacles_all = list(scenario.obstacles) + ([popup.dropped] if popup.dropped else [])
     lines = [f"demo: {time.monotonic() - t0:.0f} s"]

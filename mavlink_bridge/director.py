@@ -1105,7 +1105,6 @@ class Director:
                 self._command_safe("hold", f"arrived, but {cmd.purpose} was refused "
                                    f"({self._refusal_text(now_s) or mav_result_name(result or 4)})",
                                    Exit.NO_PATH, now_s)
-                self._pending = None
             else:
                 self._event("final", "landing at the target", now_s)
             return

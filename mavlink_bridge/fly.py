@@ -17,7 +17,6 @@ import contextlib
 import hashlib
 import json
 import logging
-import math
 import os
 import signal
 import sys
@@ -26,9 +25,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
-import numpy as np
-
 from planner.io import write_json_atomic
+from planner.result import jsonable
 
 from .director import (
     Command,
@@ -53,7 +51,7 @@ __all__ = ["Console", "FlightLog", "StateFile", "StopFlag", "run_flight", "scena
 log = logging.getLogger(__name__)
 
 _LIVE_PERIOD_S = 0.25
-_RECV_S = 0.02
+_RECV_S = 0.01
 
 
 def scenario_digest(scenario: Any) -> str:
@@ -143,28 +141,13 @@ class FlightLog:
             return
         record = {"t_unix": round(time.time(), 3),
                   "t_s": round(time.monotonic() - self._t0, 3), **record}
-        self._f.write(json.dumps(_jsonable(record), separators=(",", ":")) + "\n")
+        self._f.write(json.dumps(jsonable(record, digits=4), separators=(",", ":")) + "\n")
         self._f.flush()
 
     def close(self) -> None:
         if self._f is not None:
             self._f.close()
             self._f = None
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _jsonable(v.tolist())
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        f = float(v)
-        return round(f, 4) if math.isfinite(f) else None
-    return v
 
 
 class StateFile:
@@ -196,7 +179,7 @@ class StateFile:
         doc = {"format": "blovl-fly-state", "version": 1, "scenario_digest": self.digest,
                "saved_unix": round(time.time(), 3), **extra, **snapshot}
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(self.path, _jsonable(doc))
+        write_json_atomic(self.path, jsonable(doc))
 
 
 def _sample(d: Director, msg: GlobalPositionInt) -> dict:

@@ -12,7 +12,7 @@ import numpy as np
 from .errors import ScenarioError
 from .scenario import Origin
 
-__all__ = ["Plan", "path_length"]
+__all__ = ["Plan", "jsonable", "path_length"]
 
 
 def path_length(waypoints: np.ndarray) -> float:
@@ -71,7 +71,7 @@ class Plan:
         if self.origin is not None:
             d["origin"] = self.origin.to_dict()
             d["waypoints_wgs84"] = self.waypoints_wgs84().tolist()
-        d["stats"] = _jsonable(self.stats)
+        d["stats"] = jsonable(self.stats)
         return d
 
     @classmethod
@@ -87,16 +87,20 @@ class Plan:
                    origin=None if origin is None else Origin.from_dict(origin))
 
 
-def _jsonable(v: Any) -> Any:
+def jsonable(v: Any, *, digits: int | None = None) -> Any:
+    """``v`` with numpy values made plain and non-finite floats made None (JSON has neither);
+    floats rounded to ``digits`` when given."""
     if isinstance(v, Mapping):
-        return {str(k): _jsonable(x) for k, x in v.items()}
+        return {str(k): jsonable(x, digits=digits) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
+        return [jsonable(x, digits=digits) for x in v]
     if isinstance(v, np.ndarray):
-        return _jsonable(v.tolist())
+        return jsonable(v.tolist(), digits=digits)
     if isinstance(v, (np.integer,)):
         return int(v)
     if isinstance(v, (np.floating, float)):
         f = float(v)
-        return f if math.isfinite(f) else None
+        if not math.isfinite(f):
+            return None
+        return f if digits is None else round(f, digits)
     return v

@@ -31,21 +31,11 @@ from tests.e2e.flying import (
     last_path,
     small_scenario,
 )
-from tests.sitl_mock.procs import Gcs, free_udp_port, running_mock
+from tests.sitl_mock.procs import free_udp_port, running_mock
 
 pytestmark = pytest.mark.network
 
 MOCK_FLIGHT = ("--speed", "10", "--speedup", "5")
-
-
-@pytest.fixture
-def gcs(monkeypatch):
-    monkeypatch.setenv("MAVLINK20", "1")
-    from pymavlink import mavutil
-
-    g = Gcs(mavutil)
-    yield g
-    g.close()
 
 
 def fly_args(scenario_file, port, tmp_path, *extra):

@@ -18,21 +18,11 @@ import pytest
 import planner
 from planner.scenario import point_prism_distance
 from sitl_mock.track import read_track
-from tests.sitl_mock.procs import Gcs, free_udp_port, running_mock
+from tests.sitl_mock.procs import free_udp_port, running_mock
 
 pytestmark = pytest.mark.network
 
 MISSION = Path(__file__).resolve().parents[2] / "missions" / "zurich-paper-75-origin.json"
-
-
-@pytest.fixture
-def gcs(monkeypatch):
-    monkeypatch.setenv("MAVLINK20", "1")
-    from pymavlink import mavutil
-
-    g = Gcs(mavutil)
-    yield g
-    g.close()
 
 
 def test_planned_mission_is_uploaded_verified_and_flown_clear_of_the_obstacles(gcs, tmp_path):

@@ -10,10 +10,10 @@ runs in a few seconds of CPU and nothing sleeps.
 
 from __future__ import annotations
 
-import heapq
-import itertools
 import random
-from dataclasses import dataclass
+
+from bridge_sim import Channel as _Channel
+from bridge_sim import Faults
 
 from mavlink_bridge.link import Codec, Endpoint, Received, Vehicle
 from mavlink_bridge.protocol import Heartbeat, MavAutopilot, MavType, Message
@@ -21,52 +21,16 @@ from sitl_mock.autopilot import Autopilot
 from sitl_mock.mavlink import Codec as MockCodec
 
 
-@dataclass(frozen=True, kw_only=True)
-class Faults:
-    loss: float = 0.0
-    duplicate: float = 0.0
-    reorder: float = 0.0
-    reorder_s: float = 0.05
-    delay_s: float = 0.002
-    jitter_s: float = 0.001
-
-
-class _Channel:
-    def __init__(self, rng: random.Random, faults: Faults) -> None:
-        self.rng = rng
-        self.faults = faults
-        self._heap: list[tuple[float, int, bytes]] = []
-        self._tie = itertools.count()
-
-    def send(self, data: bytes, now_s: float) -> None:
-        f, rng = self.faults, self.rng
-        for _ in range(2 if rng.random() < f.duplicate else 1):
-            if rng.random() < f.loss:
-                continue
-            t = now_s + f.delay_s + rng.random() * f.jitter_s
-            if rng.random() < f.reorder:
-                t += rng.random() * f.reorder_s
-            heapq.heappush(self._heap, (t, next(self._tie), data))
-
-    def next_time(self) -> float:
-        return self._heap[0][0] if self._heap else float("inf")
-
-    def due(self, now_s: float) -> list[bytes]:
-        out = []
-        while self._heap and self._heap[0][0] <= now_s:
-            out.append(heapq.heappop(self._heap)[2])
-        return out
-
-
 class VehicleNet:
     """One mock vehicle and its clients on a fake clock (see the module docstring)."""
 
     POLL_S = 0.02  # the mock's main loop turns this often (sitl_mock.runner)
 
-    def __init__(self, autopilot: Autopilot, *, faults: Faults = Faults(), seed: int = 0) -> None:
+    def __init__(self, autopilot: Autopilot, *, faults: Faults | None = None,
+                 seed: int = 0) -> None:
         self.ap = autopilot
         self.rng = random.Random(seed)
-        self.faults = faults
+        self.faults = faults or Faults(delay_s=0.002, jitter_s=0.001)
         self.codec = MockCodec(sysid=autopilot.config.sysid, compid=autopilot.config.compid)
         self.now_s = 0.0
         self.clients: list[SimLink] = []

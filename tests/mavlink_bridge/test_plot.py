@@ -8,8 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavlink_bridge.plot import (draw_3d_view, draw_flight_views, draw_top_view, plot_flight,
-                                 plot_scenario, render_flight_png, render_png)
+from mavlink_bridge.plot import (
+    draw_3d_view,
+    draw_flight_views,
+    draw_top_view,
+    plot_flight,
+    plot_scenario,
+    render_flight_png,
+    render_png,
+)
 from planner.generate import random_scenario
 from planner.io import load_scenario
 from planner.result import Plan, path_length
