@@ -56,8 +56,11 @@ def add_link_args(p: argparse.ArgumentParser) -> None:
 
 
 def signing_key(args: argparse.Namespace) -> bytes | None:
-    """The signing key of ``--signing-key`` or the environment (checked: LinkURLError)."""
-    text = args.signing_key if args.signing_key is not None else os.environ.get(SIGNING_KEY_ENV)
+    """The signing key of ``--signing-key`` or the environment (checked: LinkURLError). A
+    ``--signing-key`` given empty is refused: it would quietly mean an unsigned link."""
+    if args.signing_key is not None:
+        return parse_signing_key(args.signing_key)
+    text = os.environ.get(SIGNING_KEY_ENV)
     return parse_signing_key(text) if text else None
 
 

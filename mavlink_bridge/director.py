@@ -447,6 +447,17 @@ class Director:
                 self._quiet_said = True
                 self._event("link", f"no telemetry for {age:.1f} s; waiting", now_s)
             return None
+        if self._stream_queue:
+            return self._stream_queue.pop(0)
+        vs = self.vs
+        if (self.phase is not Phase.TELEMETRY and vs.position_s is not None
+                and now_s - vs.position_s > 3.0 and now_s - self._streams_asked_s > 3.0):
+            # heartbeats come but positions do not (an autopilot that rebooted streams nothing
+            # until asked again)
+            self._streams_asked_s = now_s
+            self._event("link", "no position for 3 s: asking for the telemetry again", now_s)
+            self._stream_queue = self._stream_commands()
+            return self._stream_queue.pop(0)
         if self.phase is Phase.TELEMETRY:
             return self._telemetry(now_s)
         if self.phase is Phase.RESUMING:
@@ -479,8 +490,6 @@ class Director:
 
     def _telemetry(self, now_s: float) -> Action | None:
         vs = self.vs
-        if self._stream_queue:
-            return self._stream_queue.pop(0)
         if now_s - self._streams_asked_s > 3.0 and (vs.position_s is None
                                                     or now_s - vs.position_s > 3.0):
             # ArduPilot streams nothing until asked; ask again while nothing comes
