@@ -13,7 +13,6 @@ from mavlink_bridge.director import (
     Exit,
     FlyConfig,
     Phase,
-    SetCurrent,
     Upload,
     UploadOutcome,
 )
