@@ -784,10 +784,12 @@ class Director:
         return None
 
     def _mission_ended(self, now_s: float) -> bool:
-        """The vehicle reports its mission complete (and holds) though it is not there."""
+        """The vehicle reports its mission complete and holds (it has stopped: a position
+        sample from before it got there is not yet a stop short) though it is not there."""
         vs = self.vs
         return (vs.mission_state == MissionState.COMPLETE and vs.mission_current_s is not None
-                and vs.mission_current_s > self._mission_since_s)
+                and vs.mission_current_s > self._mission_since_s
+                and float(np.linalg.norm(vs.velocity_enu)) < 0.5)
 
     def _seq(self) -> int:
         """The item the vehicle flies: as MISSION_CURRENT says, or, until it reports on the
