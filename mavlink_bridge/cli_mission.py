@@ -22,6 +22,7 @@ from .cli_planner import plan_scenario
 from .errors import BridgeInputError, LinkError, TransferRejected
 from .files import (
     MissionFile,
+    file_digest,
     format_of,
     read_items_json,
     read_mission_file,
@@ -35,7 +36,7 @@ from .mission import (
     MissionOptions,
 )
 from .protocol import MissionResult, MissionType
-from .service import build_bundle, upload_parts
+from .service import build_bundle, mission_path_enu, upload_parts, verify_against
 from .transfer import MISSION_TYPE_NAMES
 
 __all__ = ["register"]
@@ -63,7 +64,11 @@ def _add_mission_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--inclusion-margin", type=float, default=None, metavar="M",
                    help="with --fence: an inclusion box around everything, this much larger")
     g.add_argument("--obstacles", default=None, metavar="SCENARIO",
-                   help="scenario whose obstacles make the fence when the input is a plan")
+                   help="a scenario whose obstacles the path is checked against (and the fence "
+                        "made of, when the input is a plan or a mission file)")
+    g.add_argument("--unverified", action="store_true",
+                   help="send or write a plan that cannot be checked against any obstacle "
+                        "(it says so loudly)")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -113,23 +118,84 @@ def _options(args: argparse.Namespace, flavour: str) -> MissionOptions:
                           final=args.final)
 
 
+def _note(text: str) -> None:
+    print(f"blovl: note: {text}", file=sys.stderr)
+
+
+def _warn_unverified(args: argparse.Namespace) -> None:
+    if getattr(args, "unverified_warning", None):
+        print(args.unverified_warning, file=sys.stderr)
+
+
+def _plan_checks(args: argparse.Namespace, data: dict) -> list[tuple[Any, str]]:
+    """The scenarios a plan file is checked against: ``--obstacles``, and the scenario the plan
+    says it was planned against (``planned_against``, written by ``blovl plan``)."""
+    checks: list[tuple[Any, str]] = []
+    if args.obstacles:
+        checks.append((planner.load_scenario(args.obstacles), args.obstacles))
+    ref = data.get("planned_against")
+    if isinstance(ref, dict) and isinstance(ref.get("path"), str):
+        p = Path(ref["path"])
+        if p.exists():
+            if file_digest(p) != ref.get("sha256"):
+                _note(f"{p} changed since {args.source} was planned; checking the path "
+                      f"against what it holds now")
+            checks.append((planner.load_scenario(p), str(p)))
+        elif not checks and not args.unverified:
+            raise BridgeInputError(
+                f"{args.source}: it was planned against {p}, which is gone, so its path cannot "
+                f"be checked: give --obstacles SCENARIO, or --unverified to send it unchecked")
+    return checks
+
+
 def _load_source(args: argparse.Namespace) -> tuple[Any, Any, MissionFile | None]:
     """(plan, scenario, mission file): a plan (planned from a scenario, which is kept for its
-    obstacles), or a mission file read as it is."""
+    obstacles), or a mission file read as it is. Every path is checked against every obstacle
+    known (the scenario, ``--obstacles``, the one a plan file was planned against) before
+    anything is built or sent; a path that fails is PathRejected (exit 2)."""
     path = Path(args.source)
     suffix = path.suffix.lower()
+    mf = None
     if suffix in (".plan", ".waypoints", ".txt"):
-        return None, None, read_mission_file(path)
-    data = planner.io.read_json(path)
-    if isinstance(data, dict) and data.get("format") == "blovl-mission":
-        return None, None, read_items_json(path)
+        mf = read_mission_file(path)
+    else:
+        data = planner.io.read_json(path)
+        if isinstance(data, dict) and data.get("format") == "blovl-mission":
+            mf = read_items_json(path)
+    if mf is not None:
+        if args.obstacles:
+            scenario = planner.load_scenario(args.obstacles)
+            if scenario.origin is None:
+                raise BridgeInputError(f"--obstacles {args.obstacles}: no geographic origin to "
+                                       f"place the mission's waypoints in")
+            verify_against(mission_path_enu(mf, scenario.origin), scenario, what=args.source,
+                           against=args.obstacles)
+        else:
+            _note(f"{args.source} was not checked against any obstacles (give --obstacles "
+                  f"SCENARIO to check it)")
+        return None, None, mf
     if isinstance(data, dict) and "waypoints" in data and "planner" in data:
         plan = planner.load_plan(path)
-        scenario = planner.load_scenario(args.obstacles) if args.obstacles else None
-        return plan, scenario, None
+        checks = _plan_checks(args, data)
+        for scenario, name in checks:
+            verify_against(plan.waypoints, scenario, what=args.source, against=name)
+        if not checks:
+            if not args.unverified:
+                raise BridgeInputError(
+                    f"{args.source}: this plan does not say what it was planned against, so "
+                    f"its path cannot be checked: give --obstacles SCENARIO, or --unverified "
+                    f"to send it unchecked")
+            # said once everything else is checked, just before it is sent or written
+            args.unverified_warning = (f"blovl: WARNING: {args.source} is UNVERIFIED "
+                                       f"(--unverified): its path was checked against no "
+                                       f"obstacle")
+        return plan, (checks[0][0] if checks else None), None
     scenario = planner.load_scenario(path)
     config = PlannerConfig(planner=args.planner) if args.planner else PlannerConfig()
-    plan = plan_scenario(scenario, config)
+    plan = plan_scenario(scenario, config)  # verified by the planner
+    if args.obstacles:
+        verify_against(plan.waypoints, planner.load_scenario(args.obstacles),
+                       what=args.source, against=args.obstacles)
     log.info("planned %s: %d waypoints, %.1f m", scenario.name, len(plan.waypoints),
              plan.length_m)
     return plan, scenario, None
@@ -164,6 +230,7 @@ def cmd_upload(args: argparse.Namespace) -> int:
     with link:
         flavour = flavour_for(args, vehicle)
         mf = built[flavour]
+        _warn_unverified(args)
         parts = [("mission", mf.mission_items(flavour))]
         parts += [(name, list(extra)) for name, extra in (("fence", mf.fence),
                                                           ("rally", mf.rally)) if extra]
@@ -229,6 +296,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     kind = format_of(args.to)
     source = _load_source(args)
     mf = _bundle(args, source, args.flavour)
+    _warn_unverified(args)
     if kind == "geojson":
         plan, scenario = mf.notes.get("plan"), mf.notes.get("scenario")
         if plan is None:

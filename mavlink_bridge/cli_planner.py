@@ -12,6 +12,7 @@ from planner import PlannerConfig, ScenarioError
 from planner.config import EXTENSION_RULES
 
 from .cli_args import number, number_list, writable_file
+from .files import file_digest
 
 
 def _writable(path: str, what: str) -> Path:
@@ -79,7 +80,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
         png = render_png(scenario, result, show_planes=args.planes)
     # write only once everything is computed, so that a failure leaves no file behind
     if out is not None:
-        planner.save_plan(result, out)
+        doc = result.to_dict()
+        # what it was planned against, so that upload and export check the plan alone too
+        doc["planned_against"] = {"path": str(Path(args.scenario).resolve()),
+                                  "sha256": file_digest(args.scenario)}
+        planner.io.write_json_atomic(out, doc)
     if png is not None:
         from planner.io import write_bytes_atomic
 

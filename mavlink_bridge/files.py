@@ -57,6 +57,18 @@ _FIRMWARE = {"ardupilot": 3, "px4": 12}  # MAV_AUTOPILOT numbers, as QGC writes 
 _QUADROTOR = 2
 
 
+def file_digest(path: str | os.PathLike) -> str:
+    """The SHA-256 of a file's bytes (what a plan file records of the scenario it was planned
+    against)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
 def format_of(path: str | os.PathLike) -> str:
     """"plan", "waypoints", "json" or "geojson", from the file name."""
     suffix = Path(path).suffix.lower()

@@ -14,19 +14,29 @@
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from planner.errors import VerificationError
+from planner.verify import check_segments
+
 from .errors import BridgeInputError, UploadError
 from .files import MissionFile
+from .geodesy import wgs84_to_enu
 from .mission import FenceOptions, MissionOptions, fence_items, to_mission_items
-from .protocol import MissionItem
+from .protocol import GLOBAL_FRAMES, RELATIVE_FRAMES, Cmd, MissionItem
 from .session import Session, UploadReport
 
-__all__ = ["Bundle", "UploadSummary", "build_bundle", "upload_parts"]
+__all__ = ["Bundle", "PathRejected", "UploadSummary", "build_bundle", "mission_path_enu",
+           "upload_parts", "verify_against"]
 
 log = logging.getLogger(__name__)
+
+_NAV_LAST = 95  # MAV_CMD_NAV_LAST: commands below it are NAV commands
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,6 +63,53 @@ class UploadSummary:
 
     def describe(self) -> str:
         return ", ".join(f"{r.count} {name} items" for name, r in self.reports)
+
+
+class PathRejected(BridgeInputError):
+    """A path that the independent verification rejects: never sent, never written."""
+
+
+def verify_against(waypoints: Any, scenario: Any, *, what: str, against: str) -> float:
+    """Check ``waypoints`` (ENU metres) against ``scenario``'s obstacles with its clearance and
+    its altitude bounds (not its start and target: a plan may be checked against another
+    scenario's obstacles). The closest approach measured (inf beyond clearance + 1 m).
+
+    Raises PathRejected naming the segment, the obstacle and ``against``.
+    """
+    w = np.asarray(waypoints, dtype=float)
+    lo = scenario.min_alt
+    hi = math.inf if scenario.max_alt is None else scenario.max_alt
+    z = w[:, 2]
+    for k in range(len(w)):
+        if not lo - 1e-6 <= z[k] <= hi + 1e-6:
+            raise PathRejected(f"{what}: waypoint {k} at {z[k]:.2f} m is outside the altitude "
+                               f"bounds [{lo:g}, {hi:g}] m of {against}; nothing was sent")
+    if len(w) < 2:
+        return math.inf
+    try:
+        report = check_segments(w, scenario.obstacles, scenario.clearance)
+    except VerificationError as exc:
+        raise PathRejected(f"{what}: {exc} (obstacles of {against}); nothing was sent"
+                           ) from None
+    return report.min_distance_m
+
+
+def mission_path_enu(mf: MissionFile, origin: Any) -> np.ndarray:
+    """The polyline a mission file flies, in the ENU frame of ``origin``: its NAV items with a
+    position, in order (relative altitudes above the file's home, or above the origin's ground
+    when it has none)."""
+    home_up = 0.0 if mf.home is None else float(mf.home[2]) - float(origin.alt_m)
+    rows = []
+    for it in mf.mission:
+        if it.frame not in GLOBAL_FRAMES or it.command >= _NAV_LAST or (it.x == 0 and it.y == 0):
+            continue  # DO items, and NAV items without a place (RTL, "here")
+        if it.command == Cmd.NAV_RETURN_TO_LAUNCH:
+            continue
+        up = it.z + home_up if it.frame in RELATIVE_FRAMES else it.z - float(origin.alt_m)
+        rows.append([it.lat_deg, it.lon_deg, up])
+    if not rows:
+        return np.zeros((0, 3))
+    return wgs84_to_enu(np.array(rows, dtype=float), origin)
 
 
 def build_bundle(*, plan: Any = None, scenario: Any = None, mission_file: MissionFile | None = None,

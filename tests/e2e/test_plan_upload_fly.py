@@ -39,7 +39,8 @@ def test_planned_mission_is_uploaded_verified_and_flown_clear_of_the_obstacles(g
                       "--speed", "15", "--speedup", "30", "--track", str(track)) as mock:
         gcs.expect("HEARTBEAT")
         up = subprocess.run([sys.executable, "-m", "mavlink_bridge", "upload", str(plan_file),
-                             "--connect", f"udpin:127.0.0.1:{bridge_port}"],
+                             "--connect", f"udpin:127.0.0.1:{bridge_port}",
+                             "--obstacles", str(MISSION)],
                             capture_output=True, text=True, timeout=120, check=False)
         assert up.returncode == 0, up.stderr
         assert "verified" in up.stdout

@@ -201,8 +201,11 @@ def test_export_writes_every_format(tmp_path, capsys):
 @pytest.mark.parametrize("argv, code, match", [
     (["upload", "nope.json", "--connect", "udpin:127.0.0.1:1"], 2, "no such file"),
     (["upload", "{scenario}", "--connect", "bogus:1"], 2, "unknown kind 'bogus'"),
-    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1"], 2, "no geographic origin"),
-    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1", "--fence"], 2, "needs the obstacles"),
+    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1"], 2, "cannot be checked"),
+    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1", "--unverified"], 2,
+     "no geographic origin"),
+    (["upload", "{plan}", "--connect", "udpin:127.0.0.1:1", "--fence", "--unverified"], 2,
+     "needs the obstacles"),
     (["export", "{scenario}", "--to", "x.kml"], 2, "'.kml'"),
     (["download", "--connect", "udpin:127.0.0.1:1", "--types", "waypoints"], 2, "'waypoints'"),
 ])
