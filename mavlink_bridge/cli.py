@@ -58,8 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     except BridgeError as exc:
         print(f"blovl: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("blovl: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        # during an upload the message says what the vehicle's mission now is
+        text = str(exc)
+        print(f"blovl: interrupted{': ' + text if text else ''}", file=sys.stderr)
         return 130
 
 

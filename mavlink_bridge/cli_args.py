@@ -8,15 +8,16 @@ from collections.abc import Callable
 from pathlib import Path
 
 
-def number(kind: type, *, above: float | None = None,
-           at_least: float | None = None) -> Callable[[str], float]:
-    """A parser of one finite int or float, optionally bounded below (strictly or not)."""
+def number(kind: type, *, above: float | None = None, at_least: float | None = None,
+           at_most: float | None = None) -> Callable[[str], float]:
+    """A parser of one finite int or float, optionally bounded below (strictly or not) and
+    above."""
     name = "an integer" if kind is int else "a number"
 
     def parse(text: str):
         try:
             v = kind(text)
-        except ValueError:
+        except (ValueError, OverflowError):
             raise argparse.ArgumentTypeError(f"expected {name}, got {text!r}") from None
         if not math.isfinite(v):
             raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
@@ -24,6 +25,8 @@ def number(kind: type, *, above: float | None = None,
             raise argparse.ArgumentTypeError(f"must be > {above:g}, got {text!r}")
         if at_least is not None and v < at_least:
             raise argparse.ArgumentTypeError(f"must be >= {at_least:g}, got {text!r}")
+        if at_most is not None and v > at_most:
+            raise argparse.ArgumentTypeError(f"must be <= {at_most:g}, got {text!r}")
         return v
 
     return parse

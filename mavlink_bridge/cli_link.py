@@ -31,25 +31,27 @@ def add_link_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("connection")
     g.add_argument("--connect", required=True, metavar="URL",
                    help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD")
-    g.add_argument("--baud", type=number(int, above=0), default=None,
+    g.add_argument("--baud", type=number(int, above=0, at_most=20_000_000), default=None,
                    help="baud rate of a serial device given without one (default 57600)")
     g.add_argument("--role", choices=("companion", "gcs"), default="companion",
                    help="companion: the vehicle's sysid and component 191 (default); gcs: "
                         "255/190")
-    g.add_argument("--sysid", type=number(int, above=0), default=None,
+    g.add_argument("--sysid", type=number(int, above=0, at_most=255), default=None,
                    help="our system id (default: the vehicle's as a companion, 255 as a gcs)")
-    g.add_argument("--target-system", type=number(int, above=0), default=None,
+    g.add_argument("--target-system", type=number(int, above=0, at_most=255), default=None,
                    help="talk to the autopilot with this sysid (default: the first heard)")
     g.add_argument("--signing-key", default=None, metavar="KEY",
                    help=f"MAVLink 2 signing: 64 hex digits or a passphrase (or set "
                         f"{SIGNING_KEY_ENV})")
-    g.add_argument("--wait", type=number(float, above=0), default=10.0, metavar="S",
+    g.add_argument("--wait", type=number(float, above=0, at_most=86_400), default=10.0,
+                   metavar="S",
                    help="seconds to wait for the autopilot's heartbeat (default 10)")
-    g.add_argument("--timeout", type=number(float, above=0), default=0.5, metavar="S",
+    g.add_argument("--timeout", type=number(float, above=0, at_most=60), default=0.5,
+                   metavar="S",
                    help="timeout of a step before the link is measured (default 0.5 s)")
-    g.add_argument("--retries", type=number(int, at_least=0), default=5,
+    g.add_argument("--retries", type=number(int, at_least=0, at_most=100), default=5,
                    help="retries per step (default 5)")
-    g.add_argument("--attempts", type=number(int, above=0), default=3,
+    g.add_argument("--attempts", type=number(int, above=0, at_most=100), default=3,
                    help="times a transfer that timed out is started again (default 3)")
     g.add_argument("--flavour", choices=("auto", *FLAVOURS), default="auto",
                    help="mission layout: from the autopilot's heartbeat (default) or forced")

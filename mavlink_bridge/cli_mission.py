@@ -17,6 +17,7 @@ from typing import Any
 import planner
 from planner import PlannerConfig
 
+from .cli_args import number
 from .cli_link import add_link_args, connect, flavour_for
 from .cli_planner import plan_scenario
 from .errors import BridgeInputError, LinkError, TransferRejected
@@ -53,15 +54,18 @@ def _add_mission_args(p: argparse.ArgumentParser) -> None:
                    help="relative: above home, frame 6 (default); amsl: frame 5")
     g.add_argument("--airborne", action="store_true",
                    help="the vehicle is already flying: no NAV_TAKEOFF item")
-    g.add_argument("--acceptance-radius", type=float, default=2.0, metavar="M",
+    g.add_argument("--acceptance-radius", type=number(float, at_least=0, at_most=1000),
+                   default=2.0, metavar="M",
                    help="NAV_WAYPOINT acceptance radius (default 2 m)")
-    g.add_argument("--speed", type=float, default=None, metavar="M_S",
+    g.add_argument("--speed", type=number(float, above=0, at_most=200), default=None,
+                   metavar="M_S",
                    help="add DO_CHANGE_SPEED to this ground speed")
     g.add_argument("--final", choices=FINAL_ACTIONS, default="none",
                    help="end with NAV_LAND at the target or RTL (default none)")
     g.add_argument("--fence", action="store_true",
                    help="also the obstacles as fence exclusion polygons (from the scenario)")
-    g.add_argument("--inclusion-margin", type=float, default=None, metavar="M",
+    g.add_argument("--inclusion-margin", type=number(float, at_least=0, at_most=100_000),
+                   default=None, metavar="M",
                    help="with --fence: an inclusion box around everything, this much larger")
     g.add_argument("--obstacles", default=None, metavar="SCENARIO",
                    help="a scenario whose obstacles the path is checked against (and the fence "

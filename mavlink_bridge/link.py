@@ -270,7 +270,9 @@ class Codec:
         self.mav = mavlink2.MAVLink(self._sink, srcSystem=int(system),
                                     srcComponent=int(component))
         self.mav.robust_parsing = True
+        #: packets dropped: undecodable (bad CRC, unknown id) / a wrong or missing signature
         self.dropped = 0
+        self.bad_signature = 0
         if signing_key is not None:
             if len(signing_key) != 32:
                 raise LinkURLError(f"signing key: must be 32 bytes, got {len(signing_key)}")
@@ -311,7 +313,10 @@ class Codec:
             return out
         for m in parsed:
             if m.get_type() == "BAD_DATA":
-                self.dropped += 1
+                if "signature" in str(getattr(m, "reason", "")).lower():
+                    self.bad_signature += 1
+                else:
+                    self.dropped += 1
                 continue
             try:
                 msg = from_pymavlink(m)
@@ -341,6 +346,26 @@ class Endpoint:
         return f"{self.kind}:{self.host}:{self.port}"
 
 
+_HOST_LABEL = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)")
+
+
+def _host(host: str, url: str) -> str:
+    """``host``, which must be an IPv4 address or a host name (RFC 1123)."""
+    import ipaddress
+
+    if re.fullmatch(r"[0-9.]+", host):
+        try:
+            ipaddress.IPv4Address(host)
+        except ValueError:
+            raise LinkURLError(f"connection {url!r}: host {host!r} is not an IPv4 address"
+                               ) from None
+        return host
+    if len(host) > 253 or not all(_HOST_LABEL.fullmatch(label) for label in host.split(".")):
+        raise LinkURLError(f"connection {url!r}: host {host!r} is not a host name or an "
+                           f"IPv4 address")
+    return host
+
+
 def _port(text: str, url: str) -> int:
     if not text.isdigit() or not 0 < int(text) < 65536:
         raise LinkURLError(f"connection {url!r}: port must be 1..65535, got {text!r}")
@@ -362,7 +387,7 @@ def parse_url(url: str, *, baud: int | None = None) -> Endpoint:
         if not sep or not host:
             raise LinkURLError(f"connection {url!r}: expected {scheme}:HOST:PORT")
         kind = "udpin" if scheme == "udp" else scheme
-        return Endpoint(kind=kind, host=host, port=_port(port, url))
+        return Endpoint(kind=kind, host=_host(host, url), port=_port(port, url))
     if scheme == "serial" or url.startswith("/dev/") or re.fullmatch(r"COM\d+(:\d+)?", url):
         body = rest if scheme == "serial" else url
         device, sep, b = body.rpartition(":")
@@ -547,14 +572,20 @@ def wait_for_autopilot(link: Link, *, timeout_s: float = 10.0, system: int | Non
     """
     start = link.clock()
     link.heartbeat()
+    heard: dict[tuple[int, int], Heartbeat] = {}
+    messages = 0
     while True:
         left = timeout_s - (link.clock() - start)
         if left <= 0:
-            raise LinkError(f"no autopilot heartbeat on {link.endpoint} within {timeout_s:g} s")
+            raise LinkError(f"no autopilot heartbeat on {link.endpoint} within {timeout_s:g} s: "
+                            f"{_what_was_heard(link, heard, messages, system)}")
         for r in link.recv(min(left, 0.5)):
+            messages += 1
             if on_message is not None:
                 on_message(r)
             m = r.msg
+            if isinstance(m, Heartbeat):
+                heard[(r.src_system, r.src_component)] = m
             if not isinstance(m, Heartbeat) or m.autopilot == MavAutopilot.INVALID \
                     or m.type == MavType.GCS:
                 continue
@@ -568,3 +599,32 @@ def wait_for_autopilot(link: Link, *, timeout_s: float = 10.0, system: int | Non
                      link.endpoint)
             return v
         link.heartbeat_if_due()
+
+
+def _what_was_heard(link: Link, heard: dict, messages: int, system: int | None) -> str:
+    """What arrived instead of the autopilot's heartbeat, so that the user knows what to fix."""
+    codec = link.codec
+    parts = []
+    autopilots = sorted(k for k, hb in heard.items()
+                        if hb.autopilot != MavAutopilot.INVALID and hb.type != MavType.GCS)
+    others = sorted(k for k in heard if k not in autopilots)
+    if autopilots and system is not None:
+        ids = ", ".join(f"{s}/{c}" for s, c in autopilots)
+        parts.append(f"heard the autopilot(s) {ids}, not system {system} "
+                     f"(--target-system {system})")
+    if others:
+        ids = ", ".join(f"{s}/{c}" for s, c in others)
+        parts.append(f"heard heartbeats only from non-autopilots {ids} (ground stations or "
+                     f"companions)")
+    if codec.bad_signature:
+        parts.append(f"{codec.bad_signature} packets had a wrong or missing MAVLink 2 signature"
+                     f" (check --signing-key)")
+    if codec.dropped:
+        parts.append(f"{codec.dropped} packets could not be decoded (a wrong baud rate, or "
+                     f"not MAVLink)")
+    if messages and not heard:
+        parts.append(f"{messages} messages but no HEARTBEAT")
+    if not parts:
+        parts.append("nothing arrived at all (is the vehicle or the router sending to this "
+                     "address and port?)")
+    return "; ".join(parts)

@@ -21,7 +21,7 @@ from .protocol import MavAutopilot, MissionItem, MissionResult, MissionType, Sta
 from .transfer import MISSION_TYPE_NAMES, MissionTransfer, RttEstimator, TransferConfig
 from .verify import mission_differences
 
-__all__ = ["Session", "UploadReport", "damage_note"]
+__all__ = ["InterruptedUpload", "Session", "UploadReport", "damage_note"]
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +59,10 @@ def damage_note(flavour: str, *, stage: str) -> tuple[str, bool]:
         return ("the vehicle holds either its previous mission or the new one, unverified"), True
     return ("the vehicle's previous mission may be damaged (ArduPilot replaces it item by item "
             "during an upload): upload again or clear it"), True
+
+
+class InterruptedUpload(KeyboardInterrupt):
+    """Ctrl-C during a verified upload; the message says what the vehicle now holds."""
 
 
 def _retriable(exc: TransferError) -> bool:
@@ -240,6 +244,17 @@ class Session:
         mt = items[0].mission_type if items and mission_type is None else int(
             mission_type or MissionType.MISSION)
         flavour = flavour or self.vehicle.flavour
+        stage = ["upload"]
+        try:
+            return self._upload_verified(items, mt, flavour, attempts, stage)
+        except InterruptedUpload:
+            raise
+        except KeyboardInterrupt as exc:
+            note, _ = damage_note(flavour, stage=stage[0])
+            raise InterruptedUpload(note) from exc
+
+    def _upload_verified(self, items: list[MissionItem], mt: int, flavour: str,
+                         attempts: int, stage: list[str]) -> UploadReport:
         attempts = max(1, int(attempts))
         what = f"{MISSION_TYPE_NAMES.get(mt, mt)} upload of {len(items)} items"
         start = self.clock()
@@ -254,6 +269,7 @@ class Session:
             return err
 
         for attempt in range(1, attempts + 1):
+            stage[0] = "upload"
             last = attempt == attempts
             up = MissionTransfer.upload(items, mission_type=mt, **self._upload_kw(mt))
             end_error: TransferError | None = None
@@ -270,6 +286,7 @@ class Session:
                 # Every item went out but the ending is unclear: let the download decide.
                 end_error = exc
                 log.warning("%s; reading the mission back to see whether it arrived", exc)
+            stage[0] = "verify-download"
             try:
                 got = self.download(mission_type=mt, attempts=attempts)
             except TransferError as exc:

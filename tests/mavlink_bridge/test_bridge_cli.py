@@ -292,3 +292,81 @@ def test_signed_link(tmp_path, capsys):
         assert "keeps its previous mission" in err
     finally:
         m.stop()
+
+
+def test_no_heartbeat_says_what_was_heard_instead(tmp_path, capsys):
+    """A wrong --target-system, a signing-key mismatch and an empty port each get a message
+    that says what to fix."""
+    sc = str(scenario_file(tmp_path))
+    m = Mock("ardupilot", "--signing-key", "b2" * 32)
+    try:
+        rc, _, err = run_cli(capsys, "clear", "--connect", m.url, "--wait", "1.5",
+                             "--signing-key", "b2" * 32, "--target-system", "7")
+        assert rc == 1 and "heard the autopilot(s) 1/1, not system 7" in err
+        rc, _, err = run_cli(capsys, "clear", "--connect", m.url, "--wait", "1.5",
+                             "--signing-key", "c3" * 32)
+        assert rc == 1 and "wrong or missing MAVLink 2 signature" in err
+    finally:
+        m.stop()
+    rc, _, err = run_cli(capsys, "upload", sc, "--connect", f"udpin:127.0.0.1:{free_port()}",
+                         "--wait", "0.5")
+    assert rc == 1 and "nothing arrived at all" in err
+
+
+def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
+    """SIGINT in the middle of an upload to ArduPilot (which replaces its mission item by
+    item): exit 130, one line, and the sentence on the vehicle's mission."""
+    import signal
+
+    m = Mock("ardupilot", "--delay-ms", "400")  # every datagram 0.4 s late: a slow upload
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "upload",
+                                 str(scenario_file(tmp_path)), "--connect", m.url,
+                                 "--wait", "10"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        try:
+            # the first heartbeat takes 0.4 s, the round trip probe and COUNT another second;
+            # 20 items at 0.8 s each are far from done at 3 s
+            _out, err = proc.communicate(timeout=3.0)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)
+            _out, err = proc.communicate(timeout=15)
+    finally:
+        m.stop()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.count("\n") == 1
+    assert err.startswith("blovl: interrupted") and "may be damaged" in err
+
+
+def test_ctrl_c_while_planning_ends_with_one_line(tmp_path):
+    import signal
+
+    import planner
+    import planner.generate
+
+    big = tmp_path / "big.json"
+    planner.save_scenario(planner.generate.random_scenario(n=400, seed=1, kind="city"), big)
+    proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "plan", str(big),
+                             "--planner", "vg2d"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        proc.communicate(timeout=0.8)  # loading modules, or planning
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=30)
+    if proc.returncode == 0:
+        pytest.skip("the plan finished before the signal: nothing to interrupt")
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip() == "blovl: interrupted"
+
+
+def test_a_ctrl_c_while_the_modules_load_is_one_line(monkeypatch, capsys):
+    import mavlink_bridge.cli as cli_module
+    from mavlink_bridge import entry
+
+    def interrupted(*_a, **_k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_module, "main", interrupted)
+    assert entry.main(["plan", "x.json"], exit_now=False) == 130
+    assert capsys.readouterr().err == "blovl: interrupted\n"
