@@ -239,13 +239,26 @@ def _num(v: Any, where: str, *, null_ok: bool = True) -> float:
         return math.nan
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise MissionFileError(f"{where}: expected a number, got {v!r}")
-    return float(v)
+    try:
+        return float(v)
+    except OverflowError:
+        raise MissionFileError(f"{where}: {str(v)[:20]}... is too large a number") from None
 
 
 def _int(v: Any, where: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or float(v) != int(v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (
+            isinstance(v, float) and not (math.isfinite(v) and v == int(v))):
         raise MissionFileError(f"{where}: expected an integer, got {v!r}")
     return int(v)
+
+
+def _raw_xy(v: float, where: str) -> int:
+    """x or y of a frame without latitude/longitude: a raw int32 (NaN: 0)."""
+    if math.isnan(v):
+        return 0
+    if not (math.isfinite(v) and -(2 ** 31) <= v < 2 ** 31):
+        raise MissionFileError(f"{where}: {v!r} does not fit the item's int32 x/y")
+    return round(v)
 
 
 def _obj(v: Any, where: str) -> dict:
@@ -299,8 +312,7 @@ def _plan_items(doc: dict, where: str) -> list[MissionItem]:
             else:
                 x, y = _latlon([p[4], p[5]], f"{w}: position")
         else:
-            x = 0 if math.isnan(p[4]) else round(p[4])
-            y = 0 if math.isnan(p[5]) else round(p[5])
+            x, y = _raw_xy(p[4], f"{w}: params[4]"), _raw_xy(p[5], f"{w}: params[5]")
         items.append(_item(seq=k, frame=frame, command=_int(raw["command"], f"{w}: command"),
                            autocontinue=int(bool(raw["autoContinue"])), param1=p[0],
                            param2=p[1], param3=p[2], param4=p[3], x=x, y=y,
@@ -450,7 +462,7 @@ def read_waypoints(path: str | os.PathLike, *, flavour: str = "ardupilot") -> Mi
         if frame in GLOBAL_FRAMES:
             x, y = _latlon([fx, fy], w)
         else:
-            x, y = round(fx), round(fy)
+            x, y = _raw_xy(fx, f"{w}: x"), _raw_xy(fy, f"{w}: y")
         rows.append(_item(seq=seq, frame=frame, command=command, current=current,
                           autocontinue=autocontinue, param1=p1, param2=p2, param3=p3,
                           param4=p4, x=x, y=y, z=z, where=w))
