@@ -7,6 +7,7 @@ the mission in AUTO, with wind and link faults. It imports neither ``planner`` n
 
 Modules, bottom up:
 
+- :mod:`sitl_mock.limits`: the bounds of every setting (flags and configs), in one place
 - :mod:`sitl_mock.mavlink`: the only module that imports pymavlink (dialect, :class:`Codec`)
 - :mod:`sitl_mock.flavour`: ArduPilot and PX4 conventions as data
 - :mod:`sitl_mock.mission_server`: the mission protocol state machine (no socket, no clock)

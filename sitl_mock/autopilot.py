@@ -4,9 +4,13 @@
 each incoming message and ``poll(now_s)`` often (every 10-50 ms); both return the messages to
 send. ``now_s`` is the link clock (seconds, any origin). The vehicle's own time, which drives
 the flight, runs ``speedup`` times faster from the first call on, so tests fly a mission in
-seconds, or jump the clock and never sleep. Protocol timers (mission re-requests, stream rates,
-the 1 Hz HEARTBEAT) run on the link clock, because the partners on the link live in real time;
-everything the vehicle does (readiness to arm, hold times, auto-disarm) runs on its own clock.
+seconds, or jump the clock and never sleep. One call runs at most ``MAX_STEPS_PER_CALL``
+physics steps (1000 steps of 0.1 s, see :mod:`sitl_mock.limits`): when more are due at once
+(a jump of the clock, a machine too slow for the speedup), the vehicle's clock falls behind
+the link's (:attr:`Autopilot.behind_s`), says so once in the log, and runs on from there.
+Protocol timers (mission re-requests, stream rates, the 1 Hz HEARTBEAT) run on the link
+clock, because the partners on the link live in real time; everything the vehicle does
+(readiness to arm, hold times, auto-disarm) runs on its own clock.
 
 Commands (COMMAND_LONG and COMMAND_INT, each answered by COMMAND_ACK; unknown ones
 UNSUPPORTED): COMPONENT_ARM_DISARM, NAV_TAKEOFF, DO_SET_MODE (and the SET_MODE message),
@@ -60,6 +64,19 @@ from .errors import ConfigError
 from .flavour import Behaviour, Flavour, Mode, flavour_by_name
 from .flight import Body, FlightLimits, Wind
 from .geo import LocalFrame
+from .limits import (
+    ALTITUDE_M,
+    LATITUDE_DEG,
+    LONGITUDE_DEG,
+    MAX_STEPS_PER_CALL,
+    NOT_NEGATIVE,
+    POSITIVE,
+    READY_AFTER_S,
+    SEED,
+    SPEED_M_S,
+    SPEEDUP,
+    check_wind,
+)
 from .mavlink import Message
 from .mavlink import dialect as mav
 from .mission_server import MISSION, MissionServer
@@ -126,21 +143,27 @@ class VehicleConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "flavour", flavour_by_name(self.flavour))
-        lat, lon, _alt = self.home
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-            raise ConfigError(f"home {self.home} is not a latitude, longitude, altitude")
-        for name in ("speed_m_s", "speedup", "step_s", "heartbeat_period_s"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        # The bounds of the command line's flags (sitl_mock.limits), and finite numbers only.
+        try:
+            lat, lon, alt = self.home
+        except (TypeError, ValueError):
+            raise ConfigError(f"VehicleConfig home {self.home!r} is not (latitude, longitude, "
+                              f"altitude)") from None
+        LATITUDE_DEG.check(lat, "VehicleConfig home latitude (--home)")
+        LONGITUDE_DEG.check(lon, "VehicleConfig home longitude (--home)")
+        ALTITUDE_M.check(alt, "VehicleConfig home altitude (--home)")
+        SPEED_M_S.check(self.speed_m_s, "VehicleConfig speed_m_s (--speed)")
+        SPEEDUP.check(self.speedup, "VehicleConfig speedup (--speedup)")
+        check_wind(self.wind_m_s, f"VehicleConfig wind_m_s (--wind) {self.wind_m_s!r}")
+        SEED.check(self.seed, "VehicleConfig seed (--seed)")
+        if self.ready_after_s is not None:
+            READY_AFTER_S.check(self.ready_after_s, "VehicleConfig ready_after_s (--ready-after)")
+        for name in ("step_s", "heartbeat_period_s", "acceptance_radius_m"):
+            POSITIVE.check(getattr(self, name), f"VehicleConfig {name}")
+        if self.auto_disarm_s is not None:
+            NOT_NEGATIVE.check(self.auto_disarm_s, "VehicleConfig auto_disarm_s")
         if not 1 <= self.sysid <= 255 or not 0 <= self.compid <= 255:
             raise ConfigError(f"sysid {self.sysid} / compid {self.compid} out of range")
-        if self.ready_after_s is not None and not (math.isfinite(self.ready_after_s)
-                                                   and self.ready_after_s >= 0):
-            raise ConfigError(f"ready_after_s must be a finite number of seconds >= 0, got "
-                              f"{self.ready_after_s}")
-        if not self.acceptance_radius_m > 0:
-            raise ConfigError(f"acceptance_radius_m must be positive, got "
-                              f"{self.acceptance_radius_m}")
 
 
 @dataclass(frozen=True)
@@ -205,6 +228,9 @@ class Autopilot:
         self._link_now = 0.0
         self._sim_s = 0.0
         self._steps = 0
+        self._clock_base = (0.0, 0.0)   # (link s, vehicle s) the vehicle's clock runs from
+        self._behind_s = 0.0            # vehicle seconds it let go rather than catch up
+        self._said_behind = False
         self._next_heartbeat: float | None = None
         self._outbox: list[Message] = []
         self._hold: tuple[float, float, float] | None = None
@@ -228,8 +254,15 @@ class Autopilot:
 
     @property
     def sim_time_s(self) -> float:
-        """The vehicle's clock: seconds since the first call, times ``speedup``."""
+        """The vehicle's clock: seconds since the first call, times ``speedup`` (less
+        :attr:`behind_s`)."""
         return self._sim_s
+
+    @property
+    def behind_s(self) -> float:
+        """Vehicle seconds its clock let go because more was due at once than one call runs
+        (``sitl_mock.limits.MAX_STEPS_PER_CALL`` physics steps); 0 unless it fell behind."""
+        return self._behind_s
 
     @property
     def ready_after_s(self) -> float:
@@ -315,20 +348,38 @@ class Autopilot:
     # ------------------------------------------------------------------ time and physics
 
     def _advance(self, now_s: float) -> None:
+        if not math.isfinite(now_s):
+            return
         if self._link_t0 is None:
             self._link_t0 = now_s
             self._link_now = now_s
+            self._clock_base = (now_s, 0.0)
             self._emit_sample()
         if now_s < self._link_now:
             return
         self._link_now = now_s
-        target = (now_s - self._link_t0) * self.config.speedup
+        base_link, base_sim = self._clock_base
+        target = base_sim + (now_s - base_link) * self.config.speedup
         step = self.config.step_s
-        while self._sim_s + step <= target + 1e-9:
+        due_s = target - self._sim_s
+        for _ in range(MAX_STEPS_PER_CALL):
+            if self._sim_s + step > target + 1e-9:
+                return
             self._physics(step)
             self._sim_s += step
             self._steps += 1
             self._after_step()
+        if self._sim_s + step <= target + 1e-9:
+            # More was due than one call may run: the vehicle's clock falls behind the link's
+            # (and restarts from here) rather than keep its caller from its stop checks.
+            self._behind_s += target - self._sim_s
+            self._clock_base = (now_s, self._sim_s)
+            (logger.debug if self._said_behind else logger.warning)(
+                "the vehicle's clock falls behind real time: %.0f vehicle seconds were due at "
+                "once, more than the %d physics steps of %g s one turn may run (speedup %g); "
+                "it now runs slower than asked", due_s, MAX_STEPS_PER_CALL, step,
+                self.config.speedup)
+            self._said_behind = True
 
     def _physics(self, dt: float) -> None:
         body = self.body
@@ -656,7 +707,7 @@ class Autopilot:
         return self._change_mode(self.flavour.mode_for(Behaviour.LAND), "LAND")
 
     def _cmd_change_speed(self, cmd: _Command) -> tuple[int, list[Message]]:
-        if not cmd.p[1] > 0:
+        if cmd.p[1] not in SPEED_M_S:
             return self._refuse(f"Change speed: {cmd.p[1]:g} m/s is not a speed")
         self.limits = FlightLimits(**{**self.limits.__dict__, "speed_m_s": float(cmd.p[1])})
         self.navigator.speed_m_s = None
@@ -666,7 +717,7 @@ class Autopilot:
         if self.body.landed:
             return self._refuse("Reposition: vehicle is on the ground")
         target = self._target_from(cmd.p[4], cmd.p[5], cmd.p[6], cmd.frame)
-        if cmd.p[0] > 0:
+        if cmd.p[0] in SPEED_M_S:  # -1 (or 0, NaN): keep the speed
             self.limits = FlightLimits(**{**self.limits.__dict__, "speed_m_s": float(cmd.p[0])})
         if self.flavour.name == "px4":
             self._enter(self.flavour.mode_by_name("AUTO_LOITER"))

@@ -18,7 +18,7 @@ import itertools
 import random
 from dataclasses import dataclass
 
-from .errors import ConfigError
+from .limits import DELAY_S, PROBABILITY
 
 __all__ = ["FaultConfig", "FaultInjector", "FaultStats"]
 
@@ -27,7 +27,7 @@ _REORDER_HOLD_S = (0.03, 0.15)  # a reordered datagram is held back this much lo
 
 @dataclass(frozen=True)
 class FaultConfig:
-    """Probabilities per datagram (0..1) and a fixed delay in seconds."""
+    """Probabilities per datagram (0..1) and a fixed delay in seconds (0..60, ``DELAY_S``)."""
 
     loss: float = 0.0
     duplicate: float = 0.0
@@ -36,11 +36,8 @@ class FaultConfig:
 
     def __post_init__(self) -> None:
         for name in ("loss", "duplicate", "reorder"):
-            p = getattr(self, name)
-            if not 0.0 <= p <= 1.0:
-                raise ConfigError(f"--{name} must be a probability from 0 to 1, got {p}")
-        if self.delay_s < 0:
-            raise ConfigError(f"delay must not be negative, got {self.delay_s} s")
+            PROBABILITY.check(getattr(self, name), f"FaultConfig {name} (--{name})")
+        DELAY_S.check(self.delay_s, "FaultConfig delay_s (--delay-ms / 1000)")
 
     @property
     def any(self) -> bool:

@@ -14,17 +14,20 @@ import errno
 import logging
 import random
 import socket
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .errors import LinkUrlError
 from .faults import FaultConfig, FaultInjector
 from .mavlink import Codec, Message
 
-__all__ = ["LinkUrl", "UdpLink"]
+__all__ = ["LinkUrl", "UdpLink", "check_distinct"]
 
 logger = logging.getLogger(__name__)
 
 _MAX_PEERS = 16
+_MAX_READS = 1000  # datagrams taken off a socket per turn; the rest wait for the next one
+_ANY = "0.0.0.0"
 
 
 @dataclass(frozen=True)
@@ -45,11 +48,25 @@ class LinkUrl:
             port = int(port_text)
         except ValueError:
             raise LinkUrlError(f"link {text!r}: port {port_text!r} is not a number") from None
-        if not 0 <= port <= 65535 or (mode == "udpout" and port == 0):
-            raise LinkUrlError(f"link {text!r}: port {port} out of range")
         if not host:
             raise LinkUrlError(f"link {text!r}: no host")
+        if mode == "udpin" and not 0 <= port <= 65535:
+            raise LinkUrlError(f"link {text!r}: port {port} out of range; expected 1 to 65535, "
+                               f"or 0 for any free port")
+        if mode == "udpout" and not 1 <= port <= 65535:
+            raise LinkUrlError(f"link {text!r}: port {port} out of range; expected 1 to 65535")
         return cls(mode, host, port)
+
+    def address(self) -> tuple[str, int]:
+        """(IPv4 address, port) of the host; :class:`LinkUrlError` if it does not resolve."""
+        try:
+            infos = socket.getaddrinfo(self.host, self.port, socket.AF_INET, socket.SOCK_DGRAM)
+        except (OSError, UnicodeError) as exc:
+            reason = (exc.strerror if isinstance(exc, OSError) and exc.strerror
+                      else "not a valid host name")
+            raise LinkUrlError(f"link {str(self)!r}: host {self.host!r} does not resolve to an "
+                               f"IPv4 address ({reason})") from None
+        return infos[0][4][0], self.port
 
     def __str__(self) -> str:
         return f"{self.mode}:{self.host}:{self.port}"
@@ -76,7 +93,7 @@ class UdpLink:
                 self.sock.bind((url.host, url.port))
             else:
                 self.sock.bind(("0.0.0.0", 0))
-                self._add_peer((socket.gethostbyname(url.host), url.port))
+                self._add_peer(url.address())
         except OSError as exc:
             raise LinkUrlError(f"link {url}: {exc.strerror or exc}") from exc
 
@@ -98,8 +115,9 @@ class UdpLink:
             logger.info("link %s: peer %s:%d", self.url, *addr)
 
     def read(self, now_s: float) -> None:
-        """Take every waiting datagram off the socket (into the inbound fault queue)."""
-        while True:
+        """Take the waiting datagrams off the socket (into the inbound fault queue), at most
+        ``_MAX_READS`` of them, so that a flood cannot keep the runner from its stop checks."""
+        for _ in range(_MAX_READS):
             try:
                 data, addr = self.sock.recvfrom(65535)
             except BlockingIOError:
@@ -149,3 +167,44 @@ class UdpLink:
         if self.codec.signing:
             text += f"; rejected {self.codec.rejected} unsigned or badly signed"
         return text
+
+
+def check_distinct(urls: Sequence[LinkUrl]) -> None:
+    """:class:`LinkUrlError` if two links would bind, or send to, the same host and port.
+
+    Two ``udpin`` on one port clash if their addresses are equal or one is ``0.0.0.0`` (each
+    would get some of the datagrams); two ``udpout`` to one address would send everything
+    twice; a ``udpout`` to a ``udpin`` of the same mock would talk to itself. ``udpin`` port 0
+    (any free port) clashes with nothing.
+
+    >>> check_distinct([LinkUrl.parse("udpin:127.0.0.1:14550"), LinkUrl.parse("udpin:0.0.0.0:14550")])
+    Traceback (most recent call last):
+    ...
+    sitl_mock.errors.LinkUrlError: --link udpin:127.0.0.1:14550 and --link udpin:0.0.0.0:14550 both bind port 14550
+    """
+    resolved: list[tuple[LinkUrl, str]] = []
+    for url in urls:
+        ip, port = url.address()
+        for other, other_ip in resolved:
+            if port != other.port or port == 0:
+                continue
+            if url == other:
+                raise LinkUrlError(f"--link {url} given twice")
+            both = f"--link {other} and --link {url}"
+            if url.mode == other.mode == "udpin":
+                if ip == other_ip or _ANY in (ip, other_ip):
+                    raise LinkUrlError(f"{both} both bind port {port}")
+            elif url.mode == other.mode:
+                if ip == other_ip:
+                    raise LinkUrlError(f"{both} both send to {ip}:{port}")
+            else:
+                (listen, listen_ip), (send, send_ip) = sorted(
+                    [(url, ip), (other, other_ip)], key=lambda u: u[0].mode)
+                if send_ip == listen_ip or listen_ip == _ANY and _is_local(send_ip):
+                    raise LinkUrlError(f"--link {send} would send to the mock's own --link "
+                                       f"{listen}")
+        resolved.append((url, ip))
+
+
+def _is_local(ip: str) -> bool:
+    return ip == _ANY or ip.startswith("127.")

@@ -3,6 +3,10 @@
 One thread, one ``select`` loop. Every turn it reads the sockets, hands each message to the
 vehicle, polls the vehicle (which advances its clock) and sends everything the vehicle said
 on every link. The clock is injected, so a test can drive :meth:`Simulator.step` by hand.
+A turn's work is bounded whatever the speedup or the traffic (at most
+``sitl_mock.limits.MAX_STEPS_PER_CALL`` physics steps per call into the vehicle, and 1000
+datagrams per link and turn), so the stop checks (signals, ``duration_s``) come round every
+few tens of milliseconds.
 """
 
 from __future__ import annotations

@@ -8,13 +8,16 @@ A fake link clock drives it (conftest.Pilot); nothing sleeps. The vehicle's own 
 from __future__ import annotations
 
 import itertools
+import logging
 import math
+import time
 
 import pytest
 
 from sitl_mock.autopilot import Autopilot, VehicleConfig
 from sitl_mock.errors import ConfigError
 from sitl_mock.geo import LocalFrame
+from sitl_mock.limits import MAX_SPEEDUP, MAX_STEPS_PER_CALL
 from sitl_mock.mavlink import dialect as mav
 
 from .conftest import OTHER, Pilot, item
@@ -581,6 +584,89 @@ def test_vehicle_clock_runs_speedup_times_faster_than_the_link():
     p = vehicle(speedup=7.0)
     p.advance(2.0)
     assert p.ap.sim_time_s == pytest.approx(14.0, abs=0.11)
+
+
+# --------------------------------------------------------------------------- bounded work
+
+
+def test_a_huge_clock_jump_runs_a_bounded_number_of_steps_and_returns_quickly(caplog):
+    ap = Autopilot(VehicleConfig(home=HOME, speedup=MAX_SPEEDUP, ready_after_s=0.0))
+    ap.poll(0.0)
+    step = ap.config.step_s
+    with caplog.at_level(logging.WARNING, logger="sitl_mock.autopilot"):
+        started = time.perf_counter()
+        ap.poll(100.0)  # 10**6 steps due (unbounded, seconds of work)
+        assert time.perf_counter() - started < 1.0
+        assert ap.sim_time_s == pytest.approx(MAX_STEPS_PER_CALL * step)
+        started = time.perf_counter()
+        ap.poll(1e9)  # 10**13 steps due
+        ap.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3), src=(245, 190),
+                   now_s=2e9)
+        assert time.perf_counter() - started < 1.0
+    assert ap.sim_time_s == pytest.approx(3 * MAX_STEPS_PER_CALL * step)
+    assert ap.behind_s == pytest.approx(2e9 * MAX_SPEEDUP - 3 * MAX_STEPS_PER_CALL * step)
+    behind = [r for r in caplog.records if "falls behind" in r.getMessage()]
+    assert len(behind) == 1  # said once
+    # From there it runs on at its speedup without catching up: 0.0625 link s, 62.5 vehicle s.
+    ap.poll(2e9 + 0.0625)
+    assert ap.sim_time_s == pytest.approx(3 * MAX_STEPS_PER_CALL * step + 62.5)
+
+
+def test_a_jump_in_flight_is_bounded_too():
+    samples = []
+    ap = Autopilot(VehicleConfig(home=HOME, speedup=MAX_SPEEDUP, speed_m_s=10.0,
+                                 ready_after_s=0.0), on_step=samples.append)
+    p = Pilot(ap)
+    fly(p, "ardupilot", [(0.0, 5000.0, 30.0)])
+    p.advance(0.01)
+    assert not ap.body.landed
+    before = len(samples)
+    started = time.perf_counter()
+    ap.poll(p.now + 1e6)
+    assert time.perf_counter() - started < 1.0
+    assert len(samples) - before == MAX_STEPS_PER_CALL  # one track sample per step
+
+
+def test_at_the_highest_speedup_polled_every_turn_it_keeps_up(caplog):
+    p = vehicle(speedup=MAX_SPEEDUP)
+    with caplog.at_level(logging.WARNING, logger="sitl_mock.autopilot"):
+        p.advance(1.0, step_s=0.02)  # the runner's turn
+    assert p.ap.behind_s == 0.0
+    assert p.ap.sim_time_s == pytest.approx(1000.0, abs=0.11)
+    assert not caplog.records
+
+
+@pytest.mark.parametrize("kw, says", [
+    ({"speedup": math.inf}, "speedup"), ({"speedup": 1e12}, "speedup"),
+    ({"speedup": math.nan}, "speedup"), ({"speedup": 0.0}, "speedup"),
+    ({"speed_m_s": math.nan}, "speed_m_s"), ({"speed_m_s": 101.0}, "speed_m_s"),
+    ({"home": (47.0, 8.0, math.inf)}, "altitude"), ({"home": (math.nan, 8.0, 400.0)}, "latitude"),
+    ({"home": (47.0, 181.0, 400.0)}, "longitude"), ({"home": (47.0, 8.0)}, "home"),
+    ({"wind_m_s": (math.nan, 0.0)}, "wind_m_s"), ({"wind_m_s": (40.0, 40.0)}, "wind speed"),
+    ({"seed": -1}, "seed"), ({"seed": 2**32}, "seed"), ({"seed": 1.5}, "seed"),
+    ({"ready_after_s": 3601.0}, "ready_after_s"), ({"step_s": math.inf}, "step_s"),
+    ({"heartbeat_period_s": math.nan}, "heartbeat_period_s"),
+    ({"acceptance_radius_m": 0.0}, "acceptance_radius_m"),
+    ({"auto_disarm_s": math.inf}, "auto_disarm_s"),
+])
+def test_vehicle_config_refuses_what_the_flags_refuse(kw, says):
+    with pytest.raises(ConfigError, match=says):
+        VehicleConfig(**kw)
+
+
+def test_vehicle_config_takes_the_limits_themselves():
+    VehicleConfig(speedup=MAX_SPEEDUP, speed_m_s=100.0, home=(-90.0, 180.0, 20000.0),
+                  wind_m_s=(30.0, -40.0), seed=2**32 - 1, ready_after_s=3600.0)
+
+
+def test_change_speed_to_no_speed_is_refused():
+    p = vehicle()
+    for bad in (math.inf, math.nan, 0.0, 101.0):
+        ack, _ = p.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1, bad)
+        assert ack.result == FAILED
+    assert p.ap.limits.speed_m_s == 10.0
+    assert p.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1, 12.0)[0].result == ACCEPTED
+    assert p.ap.limits.speed_m_s == 12.0
 
 
 def test_home_moves_to_where_the_vehicle_is_armed():

@@ -7,8 +7,8 @@ import importlib
 
 import pytest
 
-WITH_EXAMPLES = ["autopilot", "faults", "flavour", "flight", "geo", "mavlink", "mission_server",
-                 "streams"]
+WITH_EXAMPLES = ["autopilot", "faults", "flavour", "flight", "geo", "limits", "link", "mavlink",
+                 "mission_server", "streams"]
 
 
 @pytest.mark.parametrize("name", WITH_EXAMPLES)

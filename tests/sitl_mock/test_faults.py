@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
@@ -67,7 +68,9 @@ def test_the_same_seed_gives_the_same_faults():
 
 
 @pytest.mark.parametrize("kwargs", [{"loss": 1.5}, {"duplicate": -0.1}, {"reorder": 2.0},
-                                    {"delay_s": -1.0}])
+                                    {"delay_s": -1.0}, {"loss": math.nan},
+                                    {"reorder": math.inf}, {"delay_s": math.nan},
+                                    {"delay_s": math.inf}, {"delay_s": 60.001}])
 def test_invalid_fault_settings_are_refused(kwargs):
     with pytest.raises(ConfigError):
         FaultConfig(**kwargs)

@@ -6,6 +6,7 @@ Every wait is for a MAVLink message or for the process to exit, with a timeout.
 from __future__ import annotations
 
 import math
+import re
 import signal
 import time
 
@@ -13,6 +14,7 @@ import pytest
 from shapely.geometry import LineString, Polygon
 
 from sitl_mock.geo import LocalFrame
+from sitl_mock.limits import MAX_SPEEDUP
 from sitl_mock.track import read_track
 
 from .procs import MAVLINK_SILENCE_S, Gcs, running_mock
@@ -266,19 +268,27 @@ def test_signing_key_makes_it_ignore_unsigned_messages(mavutil):
         gcs.close()
 
 
+# At the highest speedup the loop has the most to do; signals and --duration still end it.
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_signals_end_it_cleanly(gcs, sig):
-    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}") as mock:
+def test_signals_end_it_cleanly_within_a_second_at_the_highest_speedup(gcs, sig):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup",
+                      f"{MAX_SPEEDUP:g}", "--ready-after", "0") as mock:
         gcs.expect("HEARTBEAT")
-        assert mock.stop(sig) == 0
+        sent = time.monotonic()
+        assert mock.stop(sig, timeout_s=2.0) == 0  # subprocess.TimeoutExpired if it lingers
+        assert time.monotonic() - sent < 2.0
         assert f"({signal.Signals(sig).name})" in mock.stderr
 
 
-def test_duration_ends_it_by_itself(gcs):
-    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--duration", "1.5") as mock:
+def test_duration_ends_it_by_itself_at_the_highest_speedup(gcs):
+    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup",
+                      f"{MAX_SPEEDUP:g}", "--duration", "1") as mock:
         gcs.expect("HEARTBEAT")
-        assert mock.wait(10.0) == 0
-        assert "stopped after 1." in mock.stderr
+        assert mock.wait(5.0) == 0
+        stopped = re.search(r"stopped after ([0-9.]+) s", mock.stderr)
+        assert stopped is not None and 1.0 <= float(stopped.group(1)) < 1.5, mock.stderr
 
 
 def test_udpin_link_answers_whoever_speaks_first(mavutil):
