@@ -7,11 +7,20 @@
 ([[0.0, 0.0, 20.0], [100.0, 0.0, 20.0]], 100.0)
 """
 
+from . import limits
 from .api import PlanCache, plan, warm_up
 from .config import PAPER_ANGLES_DEG, PLANNERS, PlannerConfig
-from .errors import NoPathError, PlanningError, ScenarioError, VerificationError
+from .errors import (
+    NoPathError,
+    OutputFileError,
+    PlanningError,
+    PlanningLimitError,
+    ScenarioError,
+    VerificationError,
+)
 from .free import free_point
-from .io import load_plan, load_scenario, save_plan, save_scenario
+from .io import check_output_path, load_plan, load_scenario, save_plan, save_scenario
+from .progress import Progress
 from .result import Plan, path_length
 from .scenario import Obstacle, Origin, Scenario, scenario_from_geojson
 
@@ -21,14 +30,19 @@ __all__ = [
     "NoPathError",
     "Obstacle",
     "Origin",
+    "OutputFileError",
     "Plan",
     "PlanCache",
     "PlannerConfig",
     "PlanningError",
+    "PlanningLimitError",
+    "Progress",
     "Scenario",
     "ScenarioError",
     "VerificationError",
+    "check_output_path",
     "free_point",
+    "limits",
     "load_plan",
     "load_scenario",
     "path_length",

@@ -7,7 +7,9 @@ the same tolerances and in the same order of cases, as the numpy code they repla
 
 - ``blocked`` / ``entered``: whether segments enter an obstacle (visibility) and which obstacles
   the base line enters (Core's O_BL);
-- ``shortest_path``: A* in the reduced visibility graph, testing only the edges it reaches;
+- ``shortest_path``: A* in the reduced visibility graph, testing only the edges it reaches
+  (``astar_start`` / ``astar_steps``: the same search in pieces, between which a caller looks at
+  the clock);
 - ``core_chain``: Core under the touching rule in one call (O_BL, its rings, the nodes, A*);
 - ``touch_components`` / ``group_corners``: groups of touching obstacles, and which vertices are
   convex corners of their group's union (the nodes);
@@ -351,62 +353,83 @@ def touch_components(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart,
     return labels
 
 
+#: "No limit" on the visibility tests of astar_steps, typed int64 (see _NO_VERTEX).
+_NO_LIMIT = np.int64(-1)
+
+
 @_jit
-def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
-                  sx, sy, tx, ty):
-    """Shortest path s -> t in the reduced visibility graph among ``nodes`` (vertex indices),
-    by A* with the straight distance to t as heuristic. Edges are found when their first node
-    is expanded, so only the part of the graph the search reaches is tested. An edge joins two
-    points that see each other and is tangent to the obstacle at each node end.
-
-    Nodes within TOL_M of s or t are left out: they are s or t.
-
-    Returns the node positions along the path, [-2] when s sees t directly, or [-1] when there
-    is no path."""
+def astar_start(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
+                sx, sy, tx, ty, g, f, pred, done, h, to_t, cur):
+    """The start of shortest_path's A*: sets its state (g, f, pred, done, h: k + 1 values;
+    to_t: k; cur: 2) for astar_steps, which then joins s to the nodes it sees. Returns -2 when s
+    sees t directly (no search is needed), else 0."""
     none = np.zeros(0, dtype=np.bool_)
     if not _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
                         sx, sy, tx, ty, _NO_VERTEX, _NO_VERTEX, none):
-        return np.full(1, -2, dtype=np.int64)
+        return -2
     k = len(nodes)
-    # positions 0..k-1 are the nodes, k is the target; the start is expanded first, by hand
-    g = np.full(k + 1, np.inf)
-    f = np.full(k + 1, np.inf)
-    pred = np.full(k + 1, -1, dtype=np.int64)
-    done = np.zeros(k + 1, dtype=np.bool_)
-    h = np.empty(k + 1)
-    to_t = np.zeros(k, dtype=np.int8)  # 0 unknown, 1 sees t with a tangent, 2 does not
+    # positions 0..k-1 are the nodes, k is the target; the start is expanded first
+    g[:] = np.inf
+    f[:] = np.inf
+    pred[:] = -1
+    done[:] = False
+    to_t[:] = 0  # 0 unknown, 1 sees t with a tangent, 2 does not
     for q in range(k):
         v = nodes[q]
         h[q] = math.hypot(verts[v, 0] - tx, verts[v, 1] - ty)
     h[k] = 0.0
-    for q in range(k):
-        v = nodes[q]
-        x = verts[v, 0]
-        y = verts[v, 1]
-        if math.hypot(x - sx, y - sy) <= TOL_M or math.hypot(x - tx, y - ty) <= TOL_M:
-            done[q] = True  # a node at s or t is s or t itself (no zero-length legs)
-            continue
-        if _tangent(verts, nxt, prv, v, sx, sy) and not _one_segment(
-                verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
-                sx, sy, x, y, _NO_VERTEX, v, none):
-            g[q] = math.hypot(x - sx, y - sy)
-            f[q] = g[q] + h[q]
+    cur[0] = -2  # -2: joining s to the nodes; -1: choosing the next node; u >= 0: expanding u
+    cur[1] = 0   # the next node to look at
+    return 0
+
+
+@_jit
+def astar_steps(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
+                sx, sy, tx, ty, g, f, pred, done, h, to_t, cur, max_tests):
+    """Go on with the A* that astar_start began, for at most ``max_tests`` visibility tests
+    (``_NO_LIMIT``: to the end). Returns what shortest_path returns, or [-3] when it stopped at
+    ``max_tests`` (its state, with where it was in ``cur``, is kept: call again to go on)."""
+    none = np.zeros(0, dtype=np.bool_)
+    k = len(nodes)
+    tests = 0
+    if cur[0] == -2:
+        for q in range(cur[1], k):
+            if max_tests >= 0 and tests >= max_tests:
+                cur[1] = q
+                return np.full(1, -3, dtype=np.int64)
+            v = nodes[q]
+            x = verts[v, 0]
+            y = verts[v, 1]
+            if math.hypot(x - sx, y - sy) <= TOL_M or math.hypot(x - tx, y - ty) <= TOL_M:
+                done[q] = True  # a node at s or t is s or t itself (no zero-length legs)
+                continue
+            if _tangent(verts, nxt, prv, v, sx, sy):
+                tests += 1
+                if not _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend,
+                                    pbox, sx, sy, x, y, _NO_VERTEX, v, none):
+                    g[q] = math.hypot(x - sx, y - sy)
+                    f[q] = g[q] + h[q]
+        cur[0] = -1
+        cur[1] = 0
     while True:
-        u = -1
-        best = np.inf
-        for q in range(k + 1):
-            if not done[q] and f[q] < best:
-                best = f[q]
-                u = q
+        u = cur[0]
         if u < 0:
-            return np.full(1, -1, dtype=np.int64)
-        if u == k:
-            break
-        done[u] = True
+            best = np.inf
+            for q in range(k + 1):
+                if not done[q] and f[q] < best:
+                    best = f[q]
+                    u = q
+            if u < 0:
+                return np.full(1, -1, dtype=np.int64)
+            if u == k:
+                break
+            done[u] = True
+            cur[0] = u
+            cur[1] = 0
         vu = nodes[u]
         xu = verts[vu, 0]
         yu = verts[vu, 1]
-        for q in range(k):
+        for q in range(cur[1], k):
             if done[q] or q == u:
                 continue
             vq = nodes[q]
@@ -417,6 +440,10 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
                 continue
             if not (_tangent(verts, nxt, prv, vu, xq, yq) and _tangent(verts, nxt, prv, vq, xu, yu)):
                 continue
+            if max_tests >= 0 and tests >= max_tests:
+                cur[1] = q
+                return np.full(1, -3, dtype=np.int64)
+            tests += 1
             if _one_segment(verts, nxt, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
                             xu, yu, xq, yq, vu, vq, none):
                 continue
@@ -433,6 +460,8 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
                 g[k] = g[u] + h[u]
                 f[k] = g[k]
                 pred[k] = u
+        cur[0] = -1
+        cur[1] = 0
     chain = np.empty(k, dtype=np.int64)
     n = 0
     c = pred[k]
@@ -441,6 +470,34 @@ def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, re
         n += 1
         c = pred[c]
     return chain[:n][::-1].copy()
+
+
+@_jit
+def shortest_path(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
+                  sx, sy, tx, ty):
+    """Shortest path s -> t in the reduced visibility graph among ``nodes`` (vertex indices),
+    by A* with the straight distance to t as heuristic. Edges are found when their first node
+    is expanded, so only the part of the graph the search reaches is tested. An edge joins two
+    points that see each other and is tangent to the obstacle at each node end.
+
+    Nodes within TOL_M of s or t are left out: they are s or t.
+
+    Returns the node positions along the path, [-2] when s sees t directly, or [-1] when there
+    is no path. (astar_start and astar_steps are the same search in pieces, for a caller that
+    looks at the clock between them.)"""
+    k = len(nodes)
+    g = np.empty(k + 1)
+    f = np.empty(k + 1)
+    pred = np.empty(k + 1, dtype=np.int64)
+    done = np.empty(k + 1, dtype=np.bool_)
+    h = np.empty(k + 1)
+    to_t = np.empty(k, dtype=np.int8)
+    cur = np.empty(2, dtype=np.int64)
+    if astar_start(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox, nodes,
+                   sx, sy, tx, ty, g, f, pred, done, h, to_t, cur) == -2:
+        return np.full(1, -2, dtype=np.int64)
+    return astar_steps(verts, nxt, prv, owner, eo, ei, elen, convex, ebox, rstart, rend, pbox,
+                       nodes, sx, sy, tx, ty, g, f, pred, done, h, to_t, cur, _NO_LIMIT)
 
 
 @_jit

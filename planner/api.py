@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import shapely
 
 from .blovl3d import plan_blovl2d, plan_blovl3d, plan_vg2d
 from .config import PlannerConfig
-from .errors import NoPathError, VerificationError
+from .errors import NoPathError, ScenarioError, VerificationError
+from .limits import MAX_WAYPOINTS, points
+from .progress import Budget, Progress
 from .result import Plan
 from .scenario import Obstacle, Scenario, point_prism_distance
 from .sections import Prisms, inflate
@@ -69,41 +72,78 @@ class PlanCache:
         self.size = size
         self._entries: list[tuple[tuple, float, Prisms]] = []
 
-    def inflated(self, obstacles: tuple, distance: float) -> Prisms:
+    def inflated(self, obstacles: tuple, distance: float, *,
+                 tick: Callable[[], None] | None = None) -> Prisms:
         for obs, d, prisms in self._entries:
             if obs is obstacles and d == distance:
                 return prisms
-        prisms = inflate(obstacles, distance)
+        prisms = inflate(obstacles, distance, tick=tick)
         # the entry holds the tuple itself, so its identity stays valid while it is cached
         self._entries = [(obstacles, distance, prisms), *self._entries[:self.size - 1]]
         return prisms
 
 
 def plan(scenario: Scenario, config: PlannerConfig | None = None, *,
-         cache: PlanCache | None = None) -> Plan:
+         cache: PlanCache | None = None,
+         progress: Callable[[Progress], object] | None = None) -> Plan:
     """Plan a path from ``scenario.start`` to ``scenario.target`` and verify it.
 
     Obstacles are inflated by the scenario's clearance plus ``config.margin_m``; the returned path
     has passed :func:`planner.verify.verify_path` against every raw obstacle with the clearance
-    and the altitude bounds.
+    and the altitude bounds. A start equal to the target gives a path of length 0 (the point
+    twice).
+
+    Parameters
+    ----------
+    scenario : what to plan.
+    config : the planner and its options (default ``PlannerConfig()``).
+    cache : a :class:`PlanCache` shared by plans among the same obstacles.
+    progress : called now and then (at the first look at the clock, then at most every
+        ``planner.progress.PROGRESS_INTERVAL_S``, and once at the end) with a
+        :class:`planner.Progress`: the planner, its iterations, the time so far and the distance
+        left to the target.
 
     Raises
     ------
+    PlanningLimitError
+        when the planner stopped at ``config.max_iterations``, ``max_core_calls`` or
+        ``max_time_s`` (a NoPathError; the message names the cap and its value).
     NoPathError
         when the planner finds no path (the message says why).
     VerificationError
         when a computed path fails verification (a planner bug; the path is not returned).
-
-    ``cache``: a :class:`PlanCache` shared by plans among the same obstacles.
     """
     config = config or PlannerConfig()
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"plan: expected a Scenario, got {type(scenario).__name__}")
+    if not isinstance(config, PlannerConfig):
+        raise ScenarioError(f"plan: expected a PlannerConfig, got {type(config).__name__}")
     t0 = time.perf_counter()
-    distance = scenario.clearance + config.margin_m
-    prisms = (cache.inflated(scenario.obstacles, distance) if cache is not None
-              else inflate(scenario.obstacles, distance))
-    _endpoints_outside(scenario, prisms, config)
-    waypoints, stats = _PLANNERS[config.planner](scenario, prisms, config)
-    waypoints = _drop_repeats(np.asarray(waypoints, dtype=float))
+    budget = Budget(config.planner, max_time_s=config.max_time_s, progress=progress)
+    if np.array_equal(scenario.start, scenario.target):
+        # nothing to fly: every planner gives the same (verified) path of no length
+        waypoints = np.stack([scenario.start, scenario.target])
+        stats = {"iterations": 0, "planes_tried": 0, "core_calls": 0, "planes": []}
+    else:
+        distance = scenario.clearance + config.margin_m
+        budget.tick(0, remaining_m=float(np.linalg.norm(scenario.target - scenario.start)))
+
+        def tick() -> None:
+            budget.tick(0)
+
+        prisms = (cache.inflated(scenario.obstacles, distance, tick=tick) if cache is not None
+                  else inflate(scenario.obstacles, distance, tick=tick))
+        _endpoints_outside(scenario, prisms, config)
+        budget.tick(0)
+        waypoints, stats = _PLANNERS[config.planner](scenario, prisms, config, budget)
+        waypoints = _drop_repeats(np.asarray(waypoints, dtype=float))
+        try:
+            points(waypoints, "the path found", "waypoint", dim=3, max_count=MAX_WAYPOINTS,
+                   count_name="MAX_WAYPOINTS")
+        except ScenarioError as exc:
+            # around an obstacle at the edge of the planning area, a path may leave it
+            raise NoPathError(f"{config.planner} found no path within the planner's limits: "
+                              f"{exc}") from None
     t_plan = time.perf_counter() - t0
     try:
         report = verify_path(scenario, waypoints)
@@ -119,8 +159,10 @@ def plan(scenario: Scenario, config: PlannerConfig | None = None, *,
         "extension": config.extension,
         "obstacles": len(scenario.obstacles),
     })
-    return Plan(waypoints=waypoints, planner=config.planner, stats=stats, origin=scenario.origin,
-                scenario_name=scenario.name)
+    result = Plan(waypoints=waypoints, planner=config.planner, stats=stats,
+                  origin=scenario.origin, scenario_name=scenario.name)
+    budget.done(int(stats.get("iterations", 0)))
+    return result
 
 
 def warm_up() -> float:

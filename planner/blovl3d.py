@@ -10,7 +10,9 @@
   footprints), with the same altitude profile as blovl2d: a baseline to compare BLOVL with.
 
 Each returns (waypoints (N, 3), stats). Every leg they produce avoids the inflated obstacles by
-construction; :func:`planner.plan` still verifies the whole path independently.
+construction; :func:`planner.plan` still verifies the whole path independently. Each takes the
+plan's :class:`planner.progress.Budget` and ticks it in its loops (the time cap and the progress
+reports); a cap reached is a :class:`planner.PlanningLimitError` that names it.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ import numpy as np
 import shapely
 
 from .config import PlannerConfig
-from .errors import NoPathError
+from .errors import NoPathError, PlanningLimitError
 from .frames import PlaneFrame, base_plane, ground_frame, rotate3d
+from .progress import Budget
 from .result import path_length
 from .scenario import Scenario
 from .sections import Prisms, cross_sections
@@ -64,15 +67,30 @@ def _walls_world(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> P
     return PlaneWorld(prisms.polygons, extension=config.extension)
 
 
-def _two_d(scenario: Scenario, prisms: Prisms, config: PlannerConfig, exact: bool
-           ) -> tuple[np.ndarray, dict]:
+def _two_d(scenario: Scenario, prisms: Prisms, config: PlannerConfig, exact: bool,
+           budget: Budget) -> tuple[np.ndarray, dict]:
     world = _walls_world(scenario, prisms, config)
     s2, t2 = scenario.start[:2].copy(), scenario.target[:2].copy()
+    total = float(np.hypot(*(t2 - s2)))
+    budget.tick(0, remaining_m=total)
     if exact:
-        path2 = world.exact(s2, t2)
+        path2 = world.exact(s2, t2, tick=lambda: budget.tick(0))
     else:
-        path2 = world.blovl(s2, t2, max_iterations=config.max_iterations,
-                            max_core_calls=config.max_core_calls)
+        def tick(k: int, left: float) -> None:
+            budget.tick(k, remaining_m=left)
+
+        try:
+            path2 = world.blovl(s2, t2, max_iterations=config.max_iterations,
+                                max_core_calls=config.max_core_calls, tick=tick)
+        except PlanningLimitError as exc:
+            if exc.limit == "max_time_s":
+                raise
+            raise PlanningLimitError(
+                f"{config.planner} stopped at its iteration cap {exc.limit}={exc.value} without "
+                f"reaching the target ({exc}); raise {exc.limit}", limit=exc.limit,
+                value=exc.value, remaining_m=exc.remaining_m) from None
+    if len(path2) == 1:  # straight up or down (or nowhere): one leg
+        path2 = np.stack([s2, t2])
     z = _linear_altitude(path2, float(scenario.start[2]), float(scenario.target[2]))
     w = np.column_stack([path2, z])
     w[0] = scenario.start
@@ -83,14 +101,16 @@ def _two_d(scenario: Scenario, prisms: Prisms, config: PlannerConfig, exact: boo
     return w, stats
 
 
-def plan_blovl2d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> tuple[np.ndarray, dict]:
+def plan_blovl2d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
+                 budget: Budget | None = None) -> tuple[np.ndarray, dict]:
     """The paper's 2D BLOVL with obstacles as walls and a linear altitude profile."""
-    return _two_d(scenario, prisms, config, exact=False)
+    return _two_d(scenario, prisms, config, False, budget or Budget(config.planner))
 
 
-def plan_vg2d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> tuple[np.ndarray, dict]:
+def plan_vg2d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
+              budget: Budget | None = None) -> tuple[np.ndarray, dict]:
     """The exact 2D shortest path among all footprints (walls), linear altitude profile."""
-    return _two_d(scenario, prisms, config, exact=True)
+    return _two_d(scenario, prisms, config, True, budget or Budget(config.planner))
 
 
 def _plane_stats(frame: PlaneFrame, path2: np.ndarray, angle: float) -> dict:
@@ -125,13 +145,16 @@ class _Candidate:
     length: float
 
 
-def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> tuple[np.ndarray, dict]:
+def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
+                 budget: Budget | None = None) -> tuple[np.ndarray, dict]:
     """Algorithm 3 (BLOVL3D) with the paper's receding horizon over rotated planes.
 
     Guard: if the loop revisits a waypoint or reaches ``max_iterations``, the rest of the current
     best plane path (itself free of obstacles) is followed to the target and
-    ``stats["guard"]`` says so.
+    ``stats["guard"]`` says so. When every plane fails and BLOVL stopped at one of its caps in
+    some, the error is a :class:`planner.PlanningLimitError` naming that cap.
     """
+    budget = budget or Budget(config.planner)
     target = scenario.target
     p = scenario.start
     ps = [p]
@@ -144,15 +167,22 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
     for k in range(config.max_iterations):
         if np.array_equal(p, target):
             break
-        base = base_plane(p, target)
         length_to_target = float(np.linalg.norm(target - p))
+        budget.tick(k, remaining_m=length_to_target)
+        base = base_plane(p, target)
         s2 = np.zeros(2)
         t2 = np.array([0.0, length_to_target])
         best: _Candidate | None = None
         # Core's first path in each plane is a lower bound of BLOVL's path there; trying the
         # planes from the lowest bound up lets most of them stop early (same result).
         trials = []
+        capped: list[PlanningLimitError] = []
+
+        def tick(_j: int, _left: float, k: int = k) -> None:
+            budget.tick(k)
+
         for angle in config.angles_deg:
+            budget.tick(k)
             frame = rotate3d(base, angle)
             sections = cross_sections(prisms, frame)
             world = PlaneWorld(sections.rings, node_ok=_altitude_filter(frame, scenario),
@@ -160,6 +190,8 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
             planes_tried += 1
             try:
                 lower = path_length(world.core(s2, t2))
+            except PlanningLimitError:
+                raise
             except NoPathError as exc:
                 failures.append(f"{angle:g} deg: {exc}")
                 core_calls += world.core_calls
@@ -172,9 +204,16 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
                     raise Pruned(0.0)
                 path2 = world.blovl(s2, t2, max_iterations=config.max_iterations,
                                     max_core_calls=config.max_core_calls,
-                                    bound=np.inf if best is None else best.length - 1e-9)
+                                    bound=np.inf if best is None else best.length - 1e-9,
+                                    tick=tick)
             except Pruned:
                 pruned += 1
+                continue
+            except PlanningLimitError as exc:
+                if exc.limit == "max_time_s":
+                    raise
+                capped.append(exc)
+                failures.append(f"{angle:g} deg: {exc}")
                 continue
             except NoPathError as exc:
                 failures.append(f"{angle:g} deg: {exc}")
@@ -187,6 +226,17 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
         if best is None:
             # every plane failed (a pruned plane needs a best one, so none was pruned)
             where = "the start" if k == 0 else f"waypoint {k} {np.round(p, 2).tolist()}"
+            if capped:
+                cap = capped[0]
+                others = len(config.angles_deg) - len(capped)
+                raise PlanningLimitError(
+                    f"blovl3d stopped at its iteration cap {cap.limit}={cap.value} without "
+                    f"reaching the target: in {len(capped)} of the {len(config.angles_deg)} "
+                    f"planes through {where}, {length_to_target:.1f} m from the target, BLOVL "
+                    f"reached the cap (first: {cap})"
+                    + (f", and {others} have no path" if others else "")
+                    + f"; raise {cap.limit}",
+                    limit=cap.limit, value=cap.value, remaining_m=length_to_target)
             raise NoPathError(f"blovl3d: no plane through {where} towards the target has a path "
                               f"({'; '.join(failures[-len(config.angles_deg):])})")
         chosen_planes.append(_plane_stats(best.frame, best.path2, best.angle))
@@ -203,6 +253,8 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> t
             break
         ps.append(nxt)
         p = nxt
+    if len(ps) == 1:  # the start is the target: a path of no length
+        ps.append(target)
     stats = {"iterations": len(chosen_planes), "planes_tried": planes_tried,
              "core_calls": core_calls, "failed_planes": len(failures),
              "pruned_planes": pruned,

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
-from .checks import one_of
+import numpy as np
+
+from .checks import describe, finite_float, one_of
 from .errors import ScenarioError
+from .limits import MAX_CLEARANCE_M
 
 __all__ = ["EXTENSION_RULES", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig"]
 
@@ -32,8 +35,15 @@ class PlannerConfig:
     extension : rule for Core's "extension" obstacles, one of ``EXTENSION_RULES``.
     margin_m : extra inflation beyond the scenario's clearance, so that a path that runs along an
         inflated obstacle keeps a measurable slack over the clearance in verification.
-    max_iterations : guard on the receding-horizon loops (outer steps of BLOVL and BLOVL3D).
-    max_core_calls : guard on Core's recursion on u_1 within one step of BLOVL.
+    max_iterations : cap on the receding-horizon loops (outer steps of BLOVL and BLOVL3D).
+        BLOVL (blovl2d, and in each plane of blovl3d) that reaches it without reaching the
+        target raises :class:`planner.PlanningLimitError`; blovl3d at its own cap follows its
+        best plane's path (free of obstacles) to the target and says so in ``stats["guard"]``.
+    max_core_calls : cap on Core's recursion on u_1 within one step of BLOVL
+        (:class:`planner.PlanningLimitError` when reached).
+    max_time_s : cap on the planning time, seconds (None: none). The planners look at the clock
+        in their loops and raise :class:`planner.PlanningLimitError` naming it once it has
+        passed (0 stops at the first look).
     """
 
     planner: str = "blovl3d"
@@ -42,18 +52,30 @@ class PlannerConfig:
     margin_m: float = 0.01
     max_iterations: int = 200
     max_core_calls: int = 200
+    max_time_s: float | None = None
 
     def __post_init__(self) -> None:
         one_of(self.planner, PLANNERS, "planner", "planner")
         one_of(self.extension, EXTENSION_RULES, "extension", "rule")
-        angles = tuple(float(a) for a in self.angles_deg)
+        if isinstance(self.angles_deg, (str, bytes)) or not isinstance(self.angles_deg, Iterable):
+            raise ScenarioError(f"angles: expected a sequence of degrees, got "
+                                f"{describe(self.angles_deg)}")
+        angles = tuple(finite_float(a, "angles") for a in self.angles_deg)
         if not angles:
             raise ScenarioError("angles: at least one angle is needed")
-        for a in angles:
-            if not math.isfinite(a):
-                raise ScenarioError(f"angles: must be finite, got {a!r}")
         object.__setattr__(self, "angles_deg", angles)
-        if not (math.isfinite(self.margin_m) and self.margin_m >= 0):
-            raise ScenarioError(f"margin_m: must be >= 0, got {self.margin_m!r}")
-        if self.max_iterations < 1 or self.max_core_calls < 1:
-            raise ScenarioError("max_iterations and max_core_calls must be >= 1")
+        margin = finite_float(self.margin_m, "margin_m")
+        if not 0.0 <= margin <= MAX_CLEARANCE_M:
+            raise ScenarioError(f"margin_m: must be within 0 to {MAX_CLEARANCE_M:g} m, got "
+                                f"{margin:g}")
+        object.__setattr__(self, "margin_m", margin)
+        for name in ("max_iterations", "max_core_calls"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ScenarioError(f"{name}: must be an integer >= 1, got {describe(v)}")
+            object.__setattr__(self, name, int(v))
+        if self.max_time_s is not None:
+            t = finite_float(self.max_time_s, "max_time_s")
+            if t < 0:
+                raise ScenarioError(f"max_time_s: must be >= 0 s (or None), got {t:g}")
+            object.__setattr__(self, "max_time_s", t)

@@ -9,7 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from .checks import describe
 from .errors import ScenarioError
+from .limits import MAX_WAYPOINTS, points
 from .scenario import Origin
 
 __all__ = ["Plan", "jsonable", "path_length"]
@@ -29,6 +31,7 @@ class Plan:
 
     ``stats`` holds what the planner measured (iterations, planes tried, time_s, ...).
     ``origin`` is copied from the scenario so that the plan alone can be turned into a mission.
+    Waypoints are within :mod:`planner.limits` (at most ``MAX_WAYPOINTS``).
     """
 
     waypoints: np.ndarray
@@ -39,11 +42,19 @@ class Plan:
     length_m: float = field(init=False)
 
     def __post_init__(self) -> None:
-        w = np.array(self.waypoints, dtype=float)
-        if w.ndim != 2 or w.shape[1] != 3 or len(w) < 2:
-            raise ScenarioError(f"plan: waypoints must be (N >= 2, 3), got shape {w.shape}")
-        if not np.all(np.isfinite(w)):
-            raise ScenarioError("plan: waypoints must be finite")
+        w = points(self.waypoints, "plan", "waypoint", dim=3,
+                   max_count=MAX_WAYPOINTS, count_name="MAX_WAYPOINTS")
+        if len(w) < 2:
+            raise ScenarioError(f"plan: waypoints must be at least 2 [x, y, z], got {len(w)}")
+        if not isinstance(self.planner, str):
+            raise ScenarioError(f"plan: planner must be a string, got {describe(self.planner)}")
+        if not isinstance(self.scenario_name, str):
+            raise ScenarioError(f"plan: scenario must be a string, got "
+                                f"{describe(self.scenario_name)}")
+        if not isinstance(self.stats, Mapping):
+            raise ScenarioError(f"plan: stats must be an object, got {describe(self.stats)}")
+        if self.origin is not None and not isinstance(self.origin, Origin):
+            raise ScenarioError(f"plan: origin must be an Origin, got {describe(self.origin)}")
         w.setflags(write=False)
         object.__setattr__(self, "waypoints", w)
         object.__setattr__(self, "stats", dict(self.stats))
@@ -82,8 +93,11 @@ class Plan:
             if key not in d:
                 raise ScenarioError(f"plan: missing field {key!r}")
         origin = d.get("origin")
-        return cls(waypoints=d["waypoints"], planner=str(d["planner"]),
-                   stats=d.get("stats", {}), scenario_name=str(d.get("scenario", "")),
+        stats = d.get("stats")
+        scenario = d.get("scenario")
+        return cls(waypoints=d["waypoints"], planner=d["planner"],
+                   stats={} if stats is None else stats,
+                   scenario_name="" if scenario is None else scenario,
                    origin=None if origin is None else Origin.from_dict(origin))
 
 

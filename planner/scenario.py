@@ -12,7 +12,7 @@ vertical prism over a simple polygon footprint (convex or not) from ``base`` to 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,8 +20,19 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from .checks import finite_float, is_number
+from .checks import describe, is_number
 from .errors import ScenarioError
+from .limits import (
+    MAX_FOOTPRINT_VERTICES,
+    MAX_OBSTACLES,
+    altitude_m,
+    at_most,
+    clearance_m,
+    latitude_deg,
+    longitude_deg,
+    offset_m,
+    points,
+)
 
 __all__ = ["DEFAULT_CLEARANCE", "DEFAULT_MIN_ALT", "Obstacle", "Origin", "Scenario"]
 
@@ -37,12 +48,22 @@ def _fmt(v: Any) -> str:
     return repr(v)
 
 
+def _label(oid: Any) -> str:
+    """An obstacle id as it appears in messages: short, one line, whatever it is."""
+    if isinstance(oid, str) and len(oid) <= 60 and oid.isprintable():
+        return oid
+    if isinstance(oid, (int, np.integer)) and not isinstance(oid, bool) and abs(int(oid)) < 10**30:
+        return str(int(oid))
+    return describe(oid)
+
+
 def _point3(value: Any, what: str) -> np.ndarray:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise ScenarioError(f"{what}: expected [x, y, z] in metres, got {value!r}")
-    arr = np.array([finite_float(v, f"{what}[{i}]") for i, v in enumerate(value)], dtype=float)
+        raise ScenarioError(f"{what}: expected [x, y, z] in metres, got {describe(value)}")
+    arr = np.array([offset_m(value[0], f"{what}[0]"), offset_m(value[1], f"{what}[1]"),
+                    altitude_m(value[2], f"{what}[2]")], dtype=float)
     arr.setflags(write=False)
     return arr
 
@@ -56,13 +77,9 @@ class Origin:
     alt_m: float = 0.0
 
     def __post_init__(self) -> None:
-        lat = finite_float(self.lat_deg, "origin.lat")
-        lon = finite_float(self.lon_deg, "origin.lon")
-        alt = finite_float(self.alt_m, "origin.alt")
-        if not -90.0 <= lat <= 90.0:
-            raise ScenarioError(f"origin.lat: must be within [-90, 90] degrees, got {lat:g}")
-        if not -180.0 <= lon <= 180.0:
-            raise ScenarioError(f"origin.lon: must be within [-180, 180] degrees, got {lon:g}")
+        lat = latitude_deg(self.lat_deg, "origin.lat")
+        lon = longitude_deg(self.lon_deg, "origin.lon")
+        alt = altitude_m(self.alt_m, "origin.alt")
         object.__setattr__(self, "lat_deg", lat)
         object.__setattr__(self, "lon_deg", lon)
         object.__setattr__(self, "alt_m", alt)
@@ -70,7 +87,8 @@ class Origin:
     @classmethod
     def from_dict(cls, d: Any) -> Origin:
         if not isinstance(d, Mapping):
-            raise ScenarioError(f"origin: expected an object with lat, lon, alt, got {d!r}")
+            raise ScenarioError(f"origin: expected an object with lat, lon, alt, got "
+                                f"{describe(d)}")
         for key in ("lat", "lon"):
             if key not in d:
                 raise ScenarioError(f"origin: missing field {key!r}")
@@ -85,7 +103,8 @@ class Obstacle:
     """A vertical prism: a simple polygon ``footprint`` (N, 2) extruded from ``base`` to ``top``.
 
     The footprint may be given in any vertex order, closed or not; it is stored counter-clockwise
-    and not closed. Non-convex footprints are valid.
+    and not closed. Non-convex footprints are valid. Vertices, ``base`` and ``top`` are within
+    :mod:`planner.limits`; at most ``MAX_FOOTPRINT_VERTICES`` vertices.
     """
 
     id: int | str
@@ -96,34 +115,33 @@ class Obstacle:
 
     def __post_init__(self) -> None:
         oid = self.id
-        if isinstance(oid, bool) or not isinstance(oid, (int, str, np.integer)):
-            raise ScenarioError(f"obstacle {oid!r}: id must be an integer or a string")
+        if isinstance(oid, (bool, np.bool_)) or not isinstance(oid, (int, str, np.integer)):
+            raise ScenarioError(f"obstacle {describe(oid)}: id must be an integer or a string")
         if isinstance(oid, np.integer):
             oid = int(oid)
             object.__setattr__(self, "id", oid)
-        name = f"obstacle {oid}"
-        base = finite_float(self.base, f"{name}: base")
-        top = finite_float(self.top, f"{name}: top")
+        name = f"obstacle {_label(oid)}"
+        base = altitude_m(self.base, f"{name}: base")
+        top = altitude_m(self.top, f"{name}: top")
         if top <= base:
             raise ScenarioError(f"{name}: top {top:g} must be above base {base:g}")
         raw = self.footprint
-        if isinstance(raw, np.ndarray):
-            raw = raw.tolist()
-        if not isinstance(raw, (list, tuple)):
-            raise ScenarioError(f"{name}: footprint must be a list of [x, y], got {raw!r}")
-        pts = []
-        for i, p in enumerate(raw):
-            if not isinstance(p, (list, tuple)) or len(p) != 2:
-                raise ScenarioError(f"{name}: footprint vertex {i} must be [x, y], got {p!r}")
-            pts.append((finite_float(p[0], f"{name}: footprint vertex {i} x"),
-                        finite_float(p[1], f"{name}: footprint vertex {i} y")))
+        # a closed ring repeats its first vertex: one more than the limit is allowed for it
+        if isinstance(raw, (Sequence, np.ndarray)) and not isinstance(raw, (str, bytes)) and \
+                len(raw) > MAX_FOOTPRINT_VERTICES + 1:
+            at_most(len(raw), MAX_FOOTPRINT_VERTICES, name, "footprint vertices",
+                    "MAX_FOOTPRINT_VERTICES")
+        arr = points(raw, name, "footprint vertex", dim=2, plural="footprint vertices",
+                     max_count=MAX_FOOTPRINT_VERTICES + 1, count_name="MAX_FOOTPRINT_VERTICES")
         # Drop a closing vertex and consecutive repeats: they carry no shape.
         clean: list[tuple[float, float]] = []
-        for p in pts:
+        for p in map(tuple, arr.tolist()):
             if not clean or p != clean[-1]:
                 clean.append(p)
         if len(clean) > 1 and clean[0] == clean[-1]:
             clean.pop()
+        at_most(len(clean), MAX_FOOTPRINT_VERTICES, name, "footprint vertices",
+                "MAX_FOOTPRINT_VERTICES")
         if len(clean) < 3:
             raise ScenarioError(f"{name}: footprint needs at least 3 distinct vertices, got {len(clean)}")
         poly = Polygon(clean)
@@ -146,11 +164,11 @@ class Obstacle:
     @classmethod
     def from_dict(cls, d: Any, index: int = 0) -> Obstacle:
         if not isinstance(d, Mapping):
-            raise ScenarioError(f"obstacles[{index}]: expected an object, got {d!r}")
+            raise ScenarioError(f"obstacles[{index}]: expected an object, got {describe(d)}")
         oid = d.get("id", index)
         for key in ("footprint", "top"):
             if key not in d:
-                raise ScenarioError(f"obstacle {oid}: missing field {key!r}")
+                raise ScenarioError(f"obstacle {_label(oid)}: missing field {key!r}")
         return cls(id=oid, footprint=d["footprint"], base=d.get("base", 0.0), top=d["top"])
 
     def to_dict(self) -> dict:
@@ -199,7 +217,8 @@ class Scenario:
     """A planning problem in local ENU metres.
 
     ``clearance`` is the distance the path keeps from every obstacle; ``min_alt``/``max_alt``
-    bound its altitude (``max_alt`` None: no upper bound).
+    bound its altitude (``max_alt`` None: no upper bound). Every value is within
+    :mod:`planner.limits` (at most ``MAX_OBSTACLES`` obstacles).
     """
 
     start: np.ndarray
@@ -214,25 +233,28 @@ class Scenario:
     def __post_init__(self) -> None:
         start = _point3(self.start, "start")
         target = _point3(self.target, "target")
-        clearance = finite_float(self.clearance, "clearance")
-        if clearance < 0:
-            raise ScenarioError(f"clearance: must be >= 0 m, got {clearance:g}")
-        min_alt = finite_float(self.min_alt, "min_alt")
-        max_alt = None if self.max_alt is None else finite_float(self.max_alt, "max_alt")
+        clearance = clearance_m(self.clearance, "clearance")
+        min_alt = altitude_m(self.min_alt, "min_alt")
+        max_alt = None if self.max_alt is None else altitude_m(self.max_alt, "max_alt")
         if max_alt is not None and max_alt <= min_alt:
             raise ScenarioError(f"max_alt: {max_alt:g} must be above min_alt {min_alt:g}")
         if not isinstance(self.name, str):
-            raise ScenarioError(f"name: expected a string, got {self.name!r}")
+            raise ScenarioError(f"name: expected a string, got {describe(self.name)}")
         if self.origin is not None and not isinstance(self.origin, Origin):
-            raise ScenarioError(f"origin: expected an Origin, got {self.origin!r}")
+            raise ScenarioError(f"origin: expected an Origin, got {describe(self.origin)}")
+        if isinstance(self.obstacles, (str, bytes, Mapping)) or \
+                not isinstance(self.obstacles, Iterable):
+            raise ScenarioError(f"obstacles: expected a sequence of Obstacle objects, got "
+                                f"{describe(self.obstacles)}")
         obstacles = tuple(self.obstacles)
+        at_most(len(obstacles), MAX_OBSTACLES, "obstacles", "obstacles", "MAX_OBSTACLES")
         for o in obstacles:
             if not isinstance(o, Obstacle):
-                raise ScenarioError(f"obstacles: expected Obstacle objects, got {o!r}")
+                raise ScenarioError(f"obstacles: expected Obstacle objects, got {describe(o)}")
         seen: set = set()
         for o in obstacles:
             if o.id in seen:
-                raise ScenarioError(f"obstacle {o.id}: duplicate id")
+                raise ScenarioError(f"obstacle {_label(o.id)}: duplicate id")
             seen.add(o.id)
         for label, p in (("start", start), ("target", target)):
             z = float(p[2])
@@ -245,12 +267,18 @@ class Scenario:
             d = point_prism_distance(np.stack([start, target]), obstacles)
             for row, label, p in ((0, "start", start), (1, "target", target)):
                 k = int(np.argmin(d[row]))
+                if clearance == 0.0:
+                    # on a face is allowed; inside any of the obstacles it touches is not
+                    inside = [j for j in np.nonzero(d[row] <= 0.0)[0]
+                              if _strictly_inside(p, obstacles[j])]
+                    if inside:
+                        k = int(inside[0])
                 if d[row, k] < clearance or (clearance == 0.0 and d[row, k] <= 0.0
                                              and _strictly_inside(p, obstacles[k])):
                     what = "inside" if d[row, k] == 0.0 else f"{d[row, k]:.2f} m from"
                     raise ScenarioError(
-                        f"{label} {_fmt(p)} is {what} obstacle {obstacles[k].id}, closer than "
-                        f"the clearance {clearance:g} m")
+                        f"{label} {_fmt(p)} is {what} obstacle {_label(obstacles[k].id)}, "
+                        f"closer than the clearance {clearance:g} m")
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "target", target)
         object.__setattr__(self, "clearance", clearance)
@@ -271,6 +299,7 @@ class Scenario:
         obs = d["obstacles"]
         if not isinstance(obs, list):
             raise ScenarioError(f"obstacles: expected a list, got {type(obs).__name__}")
+        at_most(len(obs), MAX_OBSTACLES, "obstacles", "obstacles", "MAX_OBSTACLES")
         origin = d.get("origin")
         return cls(
             name=d.get("name", "scenario"),
@@ -322,7 +351,7 @@ def _strictly_inside(p: np.ndarray, o: Obstacle) -> bool:
 
 # -- GeoJSON ----------------------------------------------------------------------------------
 
-def _feature_height_props(props: Mapping, fid: Any) -> tuple[Any, Any]:
+def _feature_height_props(props: Mapping, fid: str) -> tuple[Any, Any]:
     if "top" in props:
         top, base = props["top"], props.get("base", 0.0)
     elif "height" in props:
@@ -331,7 +360,7 @@ def _feature_height_props(props: Mapping, fid: Any) -> tuple[Any, Any]:
         raise ScenarioError(f"obstacle {fid}: missing property 'height' (or 'top')")
 
     def num(v: Any) -> Any:  # OSM exports often carry heights as numeric strings
-        if isinstance(v, str):
+        if isinstance(v, str) and len(v) <= 64:
             try:
                 return float(v)
             except ValueError:
@@ -339,6 +368,25 @@ def _feature_height_props(props: Mapping, fid: Any) -> tuple[Any, Any]:
         return v
 
     return num(base), num(top)
+
+
+def _lonlat(ring: Any, fid: str) -> np.ndarray:
+    """(N, 2) [lon, lat] degrees of a GeoJSON linear ring, each checked (numbers, in range)."""
+    if not isinstance(ring, list):
+        raise ScenarioError(f"obstacle {fid}: a ring must be a list of [lon, lat], got "
+                            f"{describe(ring)}")
+    if len(ring) > MAX_FOOTPRINT_VERTICES + 1:  # a closed ring repeats its first position
+        at_most(len(ring), MAX_FOOTPRINT_VERTICES, f"obstacle {fid}", "footprint vertices",
+                "MAX_FOOTPRINT_VERTICES")
+    out = np.empty((len(ring), 2))
+    for j, p in enumerate(ring):
+        # an altitude as third member is allowed by RFC 7946 (and ignored: the prism has its own)
+        if not isinstance(p, list) or len(p) not in (2, 3):
+            raise ScenarioError(f"obstacle {fid}: position {j} must be [lon, lat], got "
+                                f"{describe(p)}")
+        out[j, 0] = longitude_deg(p[0], f"obstacle {fid}: position {j} lon")
+        out[j, 1] = latitude_deg(p[1], f"obstacle {fid}: position {j} lat")
+    return out
 
 
 def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides: Any) -> Scenario:
@@ -352,6 +400,10 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
     ``max_alt``, ``origin``) may be given in the collection's top-level ``properties`` member and
     are overridden by keyword arguments. Positions are converted to ENU around ``origin``; without
     one, around the mean of the obstacle vertices at altitude 0.
+
+    Every position is checked (numbers, latitudes and longitudes in range, at most
+    ``MAX_FOOTPRINT_VERTICES`` per ring and ``MAX_OBSTACLES`` polygons) before geodesy, and the
+    ENU result against :mod:`planner.limits`; anything else is a ScenarioError.
     """
     import pymap3d  # local import: only GeoJSON needs geodesy
 
@@ -360,81 +412,91 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
     feats = obj.get("features")
     if not isinstance(feats, list):
         raise ScenarioError("geojson: 'features' must be a list")
-    props = dict(obj.get("properties") or {})
+    top_props = obj.get("properties")
+    if top_props is None:
+        top_props = {}
+    if not isinstance(top_props, Mapping):
+        raise ScenarioError(f"geojson: 'properties' must be an object, got {describe(top_props)}")
+    props = dict(top_props)
     props.update({k: v for k, v in overrides.items() if v is not None})
+    if origin is not None and not isinstance(origin, Origin):
+        raise ScenarioError(f"origin: expected an Origin, got {describe(origin)}")
     if origin is None and props.get("origin") is not None:
         origin = props["origin"] if isinstance(props["origin"], Origin) else \
             Origin.from_dict(props["origin"])
 
-    rings: list[tuple[Any, list, Any, Any]] = []
-    points: dict[str, list] = {}
+    rings: list[tuple[Any, np.ndarray, Any, Any]] = []
+    points_: dict[str, tuple[float, float, Any]] = {}
     for i, f in enumerate(feats):
         if not isinstance(f, Mapping) or not isinstance(f.get("geometry"), Mapping):
             raise ScenarioError(f"geojson: feature {i} has no geometry")
-        fprops = f.get("properties") or {}
-        fid = fprops.get("id", f.get("id", i))
+        fprops = f.get("properties")
+        if fprops is None:
+            fprops = {}
+        if not isinstance(fprops, Mapping):
+            raise ScenarioError(f"geojson: feature {i}: 'properties' must be an object, got "
+                                f"{describe(fprops)}")
         geom = f["geometry"]
         gtype, coords = geom.get("type"), geom.get("coordinates")
         if gtype == "Point":
             role = fprops.get("role")
-            if role in ("start", "target"):
+            if isinstance(role, str) and role in ("start", "target"):
                 if not isinstance(coords, list) or len(coords) != 3:
-                    raise ScenarioError(f"geojson: {role} point needs [lon, lat, alt], got {coords!r}")
-                points[role] = coords
+                    raise ScenarioError(f"geojson: {role} point needs [lon, lat, alt], got "
+                                        f"{describe(coords)}")
+                points_[role] = (longitude_deg(coords[0], f"geojson: {role} lon"),
+                                 latitude_deg(coords[1], f"geojson: {role} lat"),
+                                 altitude_m(coords[2], f"geojson: {role} alt"))
             continue
         if gtype in ("LineString", "MultiLineString"):
             continue  # a path, e.g. of an exported plan: not an obstacle
+        fid = fprops.get("id", f.get("id", i))
+        if isinstance(fid, (bool, float)) or not isinstance(fid, (int, str)):
+            raise ScenarioError(f"geojson: feature {i}: id must be an integer or a string, got "
+                                f"{describe(fid)}")
+        label = _label(fid)
         if gtype == "Polygon":
             parts = [coords]
         elif gtype == "MultiPolygon":
             parts = coords
         else:
-            raise ScenarioError(f"obstacle {fid}: unsupported geometry type {gtype!r}")
-        base, top = _feature_height_props(fprops, fid)
+            raise ScenarioError(f"obstacle {label}: unsupported geometry type {describe(gtype)}")
+        base, top = _feature_height_props(fprops, label)
         if not isinstance(parts, list):
-            raise ScenarioError(f"obstacle {fid}: malformed coordinates")
+            raise ScenarioError(f"obstacle {label}: malformed coordinates")
         for k, part in enumerate(parts):
             if not isinstance(part, list) or not part or not isinstance(part[0], list):
-                raise ScenarioError(f"obstacle {fid}: malformed polygon coordinates")
-            pid = fid if len(parts) == 1 else f"{fid}-{k}"
-            rings.append((pid, part[0], base, top))
+                raise ScenarioError(f"obstacle {label}: malformed polygon coordinates")
+            pid = fid if len(parts) == 1 else f"{label}-{k}"
+            at_most(len(rings) + 1, MAX_OBSTACLES, "geojson", "polygons", "MAX_OBSTACLES")
+            rings.append((pid, _lonlat(part[0], _label(pid)), base, top))
 
     for role in ("start", "target"):
-        if role not in points and role not in props:
+        if role not in points_ and role not in props:
             raise ScenarioError(f"geojson: missing {role} (a Point feature with role {role!r})")
 
-    def lonlat(ring: Any, fid: Any) -> np.ndarray:
-        try:
-            arr = np.asarray([[float(p[0]), float(p[1])] for p in ring], dtype=float)
-        except (TypeError, ValueError, IndexError):
-            raise ScenarioError(f"obstacle {fid}: positions must be [lon, lat]") from None
-        if not np.all(np.isfinite(arr)):
-            raise ScenarioError(f"obstacle {fid}: positions must be finite")
-        return arr
-
-    ll = [lonlat(r, fid) for fid, r, _, _ in rings]
     if origin is None:
-        if not ll:
+        if not rings:
             raise ScenarioError("geojson: no obstacles and no origin to place the frame")
         # the mean of the distinct vertices (a closed ring repeats its first one)
         allpts = np.concatenate([r[:-1] if len(r) > 1 and np.array_equal(r[0], r[-1]) else r
-                                 for r in ll])
+                                 for _, r, _, _ in rings])
         origin = Origin(lat_deg=float(allpts[:, 1].mean()), lon_deg=float(allpts[:, 0].mean()),
                         alt_m=0.0)
 
     def to_enu(lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
-        e, n, _ = pymap3d.geodetic2enu(lat, lon, origin.alt_m, origin.lat_deg, origin.lon_deg,
-                                       origin.alt_m)
+        with np.errstate(all="ignore"):  # the limits below judge the result
+            e, n, _ = pymap3d.geodetic2enu(lat, lon, origin.alt_m, origin.lat_deg,
+                                           origin.lon_deg, origin.alt_m)
         return np.column_stack([np.atleast_1d(e), np.atleast_1d(n)])
 
-    obstacles = []
-    for (fid, _, base, top), arr in zip(rings, ll):
-        obstacles.append(Obstacle(id=fid, footprint=to_enu(arr[:, 0], arr[:, 1]), base=base, top=top))
+    obstacles = [Obstacle(id=fid, footprint=to_enu(arr[:, 0], arr[:, 1]), base=base, top=top)
+                 for fid, arr, base, top in rings]
 
     def endpoint(role: str) -> Any:
-        if role in points:
-            lon, lat, alt = points[role]
-            en = to_enu(np.array([float(lon)]), np.array([float(lat)]))[0]
+        if role in points_:
+            lon, lat, alt = points_[role]
+            en = to_enu(np.array([lon]), np.array([lat]))[0]
             return [float(en[0]), float(en[1]), alt]
         return props[role]
 

@@ -15,7 +15,7 @@ two-line Sutherland-Hodgman pass, non-convex ones by shapely.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,7 +85,12 @@ class Prisms:
                    convex=convex, verts=verts, offsets=offsets, bounds=shapely.bounds(polys))
 
 
-def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
+#: Obstacles inflated at once between two calls of inflate's ``tick``.
+_INFLATE_CHUNK = 4096
+
+
+def inflate(obstacles: Sequence[Obstacle], distance: float, *,
+            tick: Callable[[], None] | None = None) -> Prisms:
     """Inflate obstacles by ``distance`` metres: the footprint offset outward, the top raised and
     the base lowered by it.
 
@@ -93,14 +98,21 @@ def inflate(obstacles: Sequence[Obstacle], distance: float) -> Prisms:
     the distance), which contains the true offset region (the Minkowski sum with a disc) with few
     vertices, so the inflated prism contains every point closer than ``distance`` to the obstacle.
     Holes the offset may close off (a narrow courtyard) are filled: they cannot be flown into.
+
+    ``tick`` is called between chunks of obstacles (the planner's clock: it may raise to stop).
     """
     d = float(distance)
     if d > 0.0 and obstacles:
-        grown = shapely.buffer(np.array([o.polygon for o in obstacles], dtype=object), d,
-                               join_style="mitre", mitre_limit=2.0)
-        filled = shapely.polygons(shapely.get_exterior_ring(grown))
-        rings = [np.asarray(counter_clockwise(g).exterior.coords, dtype=float)[:-1]
-                 for g in filled]
+        polys = np.array([o.polygon for o in obstacles], dtype=object)
+        step = len(polys) if tick is None else _INFLATE_CHUNK
+        rings = []
+        for lo in range(0, len(polys), step):
+            if tick is not None:
+                tick()
+            grown = shapely.buffer(polys[lo:lo + step], d, join_style="mitre", mitre_limit=2.0)
+            filled = shapely.polygons(shapely.get_exterior_ring(grown))
+            rings.extend(np.asarray(counter_clockwise(g).exterior.coords, dtype=float)[:-1]
+                         for g in filled)
     else:
         rings = [np.asarray(o.footprint, dtype=float) for o in obstacles]
     return Prisms.from_rings([o.id for o in obstacles], rings,

@@ -9,24 +9,38 @@ sqrt(d_F(xy)^2 + d_[base, top](z)^2)) or between S and an edge of Q (the top and
 the vertical edges): the distance to a planar face is affine along S, so an interior minimum lies
 on the face's boundary. Candidate (segment, prism) pairs come from an STRtree; the segment-edge
 distances are computed for all candidate pairs at once.
+
+The check cannot be fooled by its own arithmetic: the inputs must be finite (coordinates within
+``MAX_COORD_M``, where float64 keeps the distances exact to well below ``TOL_M``), every
+overflow, invalid operation or division by zero in the computation raises, and every distance it
+measured must be finite. Any of these is a :class:`VerificationError` that says so: a path the
+check cannot measure is a path that fails, never one that passes.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
 
+from .checks import describe, is_number
 from .errors import VerificationError
 from .scenario import Obstacle, Scenario
 
-__all__ = ["TOL_M", "VerificationReport", "check_segments", "segment_segment_distance",
-           "verify_path"]
+__all__ = ["MAX_COORD_M", "TOL_M", "VerificationReport", "check_segments",
+           "segment_segment_distance", "verify_path"]
 
 #: Numerical tolerance of the checks, metres.
 TOL_M = 1e-6
+
+#: Largest |coordinate| of a path the check measures, metres (10 000 km; the planner's inputs are
+#: within planner.limits, far inside). Beyond it a segment's length times float64's epsilon
+#: approaches TOL_M, so a distance could be overestimated: such a path is refused, not measured.
+MAX_COORD_M = 1e7
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -115,16 +129,37 @@ def _meets_prisms(a: np.ndarray, b: np.ndarray, polys: np.ndarray, base: np.ndar
     return out
 
 
-def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport:
-    """Check a path: endpoints, altitude bounds, and the clearance to every obstacle.
-
-    Raises VerificationError naming the segment, the obstacle and the distance on failure.
-    """
-    w = np.asarray(waypoints, dtype=float)
+def _path_array(waypoints: Any) -> np.ndarray:
+    """The path as a finite (N >= 2, 3) array within MAX_COORD_M, else VerificationError."""
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            w = np.array(waypoints, dtype=float)
+    except (ValueError, TypeError, OverflowError, FloatingPointError, RecursionError) as exc:
+        raise VerificationError(f"path is not an (N, 3) array of numbers "
+                                f"({type(exc).__name__})") from None
     if w.ndim != 2 or w.shape[1] != 3 or len(w) < 2:
         raise VerificationError(f"path must be (N >= 2, 3), got shape {w.shape}")
     if not np.all(np.isfinite(w)):
-        raise VerificationError("path has non-finite coordinates")
+        i = int(np.nonzero(~np.all(np.isfinite(w), axis=1))[0][0])
+        raise VerificationError(f"path has non-finite coordinates: waypoint {i} is "
+                                f"{w[i].tolist()}")
+    far = np.abs(w) > MAX_COORD_M
+    if np.any(far):
+        i = int(np.nonzero(np.any(far, axis=1))[0][0])
+        raise VerificationError(f"waypoint {i} {w[i].tolist()} is beyond {MAX_COORD_M:g} m, "
+                                f"where the check's arithmetic is no longer exact to "
+                                f"{TOL_M:g} m (planner.verify.MAX_COORD_M); it cannot be "
+                                f"verified")
+    return w
+
+
+def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport:
+    """Check a path: endpoints, altitude bounds, and the clearance to every obstacle.
+
+    Raises VerificationError naming the segment, the obstacle and the distance on failure, and
+    when the path or a distance is not finite (the check never passes what it cannot measure).
+    """
+    w = _path_array(waypoints)
     if not np.array_equal(w[0], scenario.start):
         raise VerificationError(f"path starts at {w[0].tolist()}, not at the start "
                                 f"{scenario.start.tolist()}")
@@ -151,24 +186,49 @@ def check_segments(waypoints: np.ndarray, obstacles: Sequence[Obstacle],
     """Check only the clearance of the segments of a 3D polyline to every obstacle: no endpoint
     or altitude checks (a leg from where a vehicle is, a climb from the ground).
 
-    Raises VerificationError naming the segment, the obstacle and the distance on failure;
-    ``min_distance_m`` is measured up to ``clearance`` + 1 m (inf beyond).
+    Raises VerificationError naming the segment, the obstacle and the distance on failure, and
+    when the path, the clearance, an obstacle or a measured distance is not finite, or the
+    arithmetic overflowed; ``min_distance_m`` is measured up to ``clearance`` + 1 m (inf beyond:
+    no obstacle that near).
     """
-    w = np.asarray(waypoints, dtype=float)
-    if w.ndim != 2 or w.shape[1] != 3 or len(w) < 2:
-        raise VerificationError(f"path must be (N >= 2, 3), got shape {w.shape}")
-    if not np.all(np.isfinite(w)):
-        raise VerificationError("path has non-finite coordinates")
+    w = _path_array(waypoints)
+    if not is_number(clearance):
+        raise VerificationError(f"clearance must be a number, got {describe(clearance)}")
+    try:
+        c = float(clearance)
+    except OverflowError:
+        c = math.inf
+    if not (np.isfinite(c) and c >= 0.0):
+        raise VerificationError(f"clearance must be finite and >= 0 m, got {c!r}")
+    obstacles = tuple(obstacles)
+    polys = np.array([o.polygon for o in obstacles], dtype=object)
+    base = np.array([o.base for o in obstacles], dtype=float)
+    top = np.array([o.top for o in obstacles], dtype=float)
+    if obstacles:
+        with np.errstate(invalid="ignore"):
+            box = np.column_stack([shapely.bounds(polys), base, top])
+            ok = np.all(np.isfinite(box) & (np.abs(box) <= MAX_COORD_M), axis=1) & (base < top)
+        if not np.all(ok):
+            k = int(np.nonzero(~ok)[0][0])
+            raise VerificationError(
+                f"obstacle {obstacles[k].id} has non-finite or out-of-range coordinates "
+                f"(bounds {box[k, :4].tolist()}, base {float(base[k])!r}, top "
+                f"{float(top[k])!r}); the path cannot be verified against it")
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+            return _check_segments(w, obstacles, polys, base, top, c)
+    except FloatingPointError as exc:
+        raise VerificationError(f"the distance computation overflowed or was undefined "
+                                f"({exc}); the path cannot be verified") from None
+
+
+def _check_segments(w: np.ndarray, obstacles: tuple[Obstacle, ...], polys: np.ndarray,
+                    base: np.ndarray, top: np.ndarray, c: float) -> VerificationReport:
     z = w[:, 2]
     a, b = w[:-1], w[1:]
     n_seg = len(a)
-    c = float(clearance)
-    obstacles = tuple(obstacles)
     best = (np.inf, None)
     if obstacles:
-        polys = np.array([o.polygon for o in obstacles], dtype=object)
-        base = np.array([o.base for o in obstacles])
-        top = np.array([o.top for o in obstacles])
         tree = shapely.STRtree(polys)
         lines = shapely.linestrings(np.stack([a[:, :2], b[:, :2]], axis=1))
         pts = np.all(a[:, :2] == b[:, :2], axis=1)  # vertical segments
@@ -211,6 +271,12 @@ def check_segments(waypoints: np.ndarray, obstacles: Sequence[Obstacle],
                 np.minimum.at(dist, pp[sl], dd)
             # segments that meet the prism itself (distance 0): with a clearance, touching
             # is too close; with none, only entering the open interior is a collision
+            if not np.all(np.isfinite(dist)):
+                k = int(np.nonzero(~np.isfinite(dist))[0][0])
+                raise VerificationError(
+                    f"segment {int(seg[k])}: its distance to obstacle "
+                    f"{obstacles[int(obs[k])].id} is not finite ({dist[k]!r}); the path "
+                    f"cannot be verified")
             meets = _meets_prisms(a[seg], b[seg], polys[obs], base[obs], top[obs],
                                   open_interior=(c == 0.0))
             for k in np.nonzero(meets)[0]:

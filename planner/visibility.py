@@ -31,7 +31,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra, floyd_warshall
 
 from . import _kernels
-from .errors import NoPathError
+from .errors import NoPathError, PlanningLimitError
 
 __all__ = ["PlaneWorld", "RingSet", "segments_blocked", "shortest_path"]
 
@@ -509,12 +509,41 @@ def _build_graph(rs: RingSet, node_mask: np.ndarray) -> _Graph:
     return _Graph(rings=rs, nodes=nodes, matrix=mat, dist=dist, pred=pred)
 
 
-def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray) -> np.ndarray | None:
-    """Shortest path s -> t in graph ``g`` plus the edges of s and t; None if none exists."""
+#: Visibility tests of the compiled A* between two looks at the clock (see _lazy_search).
+_TESTS_PER_TICK = np.int64(256)
+
+
+def _lazy_search(g: _Graph, s: np.ndarray, t: np.ndarray, tick: Callable[[], None] | None
+                 ) -> np.ndarray:
+    """The compiled A* on a lazy graph; with ``tick``, in pieces of ``_TESTS_PER_TICK``
+    visibility tests with a call of it between them (the planner's clock, which may raise to
+    stop the search)."""
+    args = g.rings.kernel_args()
+    nodes = g.nodes.astype(np.int64)
+    sx, sy, tx, ty = float(s[0]), float(s[1]), float(t[0]), float(t[1])
+    if tick is None:
+        return _kernels.shortest_path(*args, nodes, sx, sy, tx, ty)
+    k = len(nodes)
+    state = (np.empty(k + 1), np.empty(k + 1), np.empty(k + 1, dtype=np.int64),
+             np.empty(k + 1, dtype=np.bool_), np.empty(k + 1), np.empty(k, dtype=np.int8),
+             np.empty(2, dtype=np.int64))
+    if _kernels.astar_start(*args, nodes, sx, sy, tx, ty, *state) == -2:
+        return np.full(1, -2, dtype=np.int64)
+    while True:
+        tick()
+        chain = _kernels.astar_steps(*args, nodes, sx, sy, tx, ty, *state, _TESTS_PER_TICK)
+        if chain[0] != -3:
+            return chain
+
+
+def _graph_path(g: _Graph, s: np.ndarray, t: np.ndarray,
+                tick: Callable[[], None] | None = None) -> np.ndarray | None:
+    """Shortest path s -> t in graph ``g`` plus the edges of s and t; None if none exists.
+
+    ``tick`` is called now and then during a long search (the compiled one only)."""
     rs = g.rings
     if g.lazy:
-        chain = _kernels.shortest_path(*rs.kernel_args(), g.nodes.astype(np.int64), float(s[0]),
-                                       float(s[1]), float(t[0]), float(t[1]))
+        chain = _lazy_search(g, s, t, tick)
         if chain[0] == -2:
             return np.stack([s, t])
         if chain[0] == -1:
@@ -877,7 +906,8 @@ class PlaneWorld:
         return first, np.argsort(self.labels, kind="stable").astype(np.int64)
 
     def blovl(self, s: np.ndarray, t: np.ndarray, *, max_iterations: int = 200,
-              max_core_calls: int = 200, bound: float = np.inf) -> np.ndarray:
+              max_core_calls: int = 200, bound: float = np.inf,
+              tick: Callable[[int, float], None] | None = None) -> np.ndarray:
         """Algorithm 2 (BLOVL): receding-horizon Core until each leg is unobstructed.
 
         Returns the waypoints (K, 2) from s to t; every leg is free of every obstacle of the
@@ -887,6 +917,11 @@ class PlaneWorld:
         of the rest (the straight distance, then Core's path to the target) reaches it; BLOVL3D
         passes the best length found in another plane, so a plane that cannot win is not
         finished. The result is the same as without a bound.
+
+        ``tick(waypoints_so_far, distance_left_m)`` is called before every Core call (the
+        planner's clock: it may raise to stop). Reaching ``max_iterations`` waypoints or
+        ``max_core_calls`` calls in one step raises :class:`planner.PlanningLimitError` naming
+        the cap (its ``remaining_m`` is the straight distance left to ``t``).
         """
         s = np.asarray(s, dtype=float)
         t = np.asarray(t, dtype=float)
@@ -896,10 +931,13 @@ class PlaneWorld:
             wj = w[-1]
             if np.array_equal(wj, t):
                 return np.array(w)
-            if flown + float(np.hypot(*(t - wj))) >= bound:
+            left = float(np.hypot(*(t - wj)))
+            if flown + left >= bound:
                 raise Pruned(flown)
             u_target = t
             for call in range(max_core_calls):
+                if tick is not None:
+                    tick(len(w) - 1, left)
                 u = self.core(wj, u_target)
                 if call == 0 and flown + _length(u) >= bound:
                     # Core's path avoids only some obstacles, so it is no longer than any path
@@ -909,23 +947,37 @@ class PlaneWorld:
                     break
                 u_target = u[1]
             else:
-                raise NoPathError(f"BLOVL: Core recursion from {_pt(wj)} did not "
-                                  f"settle after {max_core_calls} calls")
+                raise PlanningLimitError(
+                    f"BLOVL stopped at its cap max_core_calls={max_core_calls}: Core's recursion "
+                    f"from {_pt(wj)} did not settle, {left:.1f} m from the target",
+                    limit="max_core_calls", value=max_core_calls, remaining_m=left)
             if np.any(np.all(np.abs(np.array(w) - u_target) <= 1e-9, axis=1)):
                 raise NoPathError(f"BLOVL: revisits waypoint {_pt(u_target)}; "
                                   f"it loops instead of reaching the target")
             flown += float(np.hypot(*(u_target - wj)))
             w.append(np.asarray(u_target, dtype=float))
-        raise NoPathError(f"BLOVL: target not reached after {max_iterations} waypoints")
+        if np.array_equal(w[-1], t):
+            return np.array(w)
+        left = float(np.hypot(*(t - w[-1])))
+        raise PlanningLimitError(
+            f"BLOVL stopped at its cap max_iterations={max_iterations} at {_pt(w[-1])}, "
+            f"{left:.1f} m from the target", limit="max_iterations", value=max_iterations,
+            remaining_m=left)
 
-    def exact(self, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """The exact shortest path among every obstacle of the plane."""
+    def exact(self, s: np.ndarray, t: np.ndarray, *,
+              tick: Callable[[], None] | None = None) -> np.ndarray:
+        """The exact shortest path among every obstacle of the plane.
+
+        ``tick`` is called now and then during the search (the planner's clock: it may raise
+        to stop it)."""
         self.core_calls += 1
         members = range(self.atoms.n_rings)
         if self.extension == "touching":
             members = np.unique(self.labels) if self.atoms.n_rings else []
         g = self._graph(frozenset(int(m) for m in members))
-        p = _graph_path(g, np.asarray(s, dtype=float), np.asarray(t, dtype=float))
+        if tick is not None:
+            tick()
+        p = _graph_path(g, np.asarray(s, dtype=float), np.asarray(t, dtype=float), tick)
         if p is None:
             raise NoPathError("no path in the plane: the target is enclosed or the start is "
                               "boxed in")

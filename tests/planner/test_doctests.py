@@ -8,7 +8,7 @@ import importlib
 import pytest
 
 MODULES = ["planner", "planner.api", "planner.frames", "planner.free", "planner.generate",
-           "planner.scenario"]
+           "planner.io", "planner.limits", "planner.progress", "planner.scenario"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -109,6 +109,43 @@ def test_segments_blocked_agrees_with_the_numpy_strtree_path(monkeypatch):
     assert np.array_equal(compiled, segments_blocked(rs, a, b, ia, ib))
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.sampled_from([1, 2, 7, 256]))
+def test_the_search_in_pieces_is_the_search_in_one_call(seed, tests_per_tick):
+    """vg2d's A* looks at the clock every few visibility tests (astar_start, astar_steps):
+    stopping and going on changes nothing."""
+    world = PlaneWorld(_obstacles(seed))
+    rng = np.random.default_rng(seed)
+    s, t = rng.uniform(-5, 105, size=(2, 2))
+    g = world._graph(frozenset(np.unique(world.labels).tolist()))
+    whole = vis._lazy_search(g, s, t, None)
+    ticks = []
+    old = vis._TESTS_PER_TICK
+    vis._TESTS_PER_TICK = np.int64(tests_per_tick)
+    try:
+        pieces = vis._lazy_search(g, s, t, lambda: ticks.append(1))
+    finally:
+        vis._TESTS_PER_TICK = old
+    assert np.array_equal(whole, pieces)
+    if whole[0] >= 0 and tests_per_tick == 1:
+        assert len(ticks) > len(whole)  # it stopped and went on, at least once per leg
+
+
+def test_a_tick_that_raises_stops_the_search():
+    world = PlaneWorld(_obstacles(3))
+    g = world._graph(frozenset(np.unique(world.labels).tolist()))
+
+    class Stop(Exception):
+        pass
+
+    def stop():
+        raise Stop
+
+    with pytest.raises(Stop):
+        world.exact(np.array([-5.0, -5.0]), np.array([105.0, 105.0]), tick=stop)
+    assert g.lazy
+
+
 def _partition(labels: np.ndarray) -> set[frozenset]:
     return {frozenset(np.nonzero(labels == g)[0].tolist()) for g in np.unique(labels)}
 
