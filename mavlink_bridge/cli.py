@@ -5,8 +5,8 @@ this module builds the parser, configures logging and turns errors into one line
 
 - 0 success
 - 1 a MAVLink operation failed (BridgeError)
-- 2 bad input: a scenario, plan, flag or file that is invalid (ScenarioError, BridgeInputError,
-  usage errors)
+- 2 bad input: a scenario, plan, flag or file that is invalid, or an output that cannot be
+  written safely (ScenarioError, OutputFileError, BridgeInputError, usage errors)
 - 3 no path found (NoPathError) or another planning failure
 """
 
@@ -16,12 +16,22 @@ import argparse
 import logging
 import sys
 
-from planner.errors import NoPathError, PlanningError, ScenarioError
+from planner.errors import (
+    NoPathError,
+    OutputFileError,
+    PlanningError,
+    PlanningLimitError,
+    ScenarioError,
+)
 
 from . import cli_fly, cli_mission, cli_planner, cli_scenario, cli_sim, demo
 from .errors import BridgeError, BridgeInputError
 
 __all__ = ["build_parser", "main"]
+
+
+#: The flag that raises each of the planner's caps.
+_LIMIT_FLAGS = {"max_iterations": "--max-iterations N", "max_time_s": "--max-time S"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,9 +53,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except ScenarioError as exc:
+    except (ScenarioError, OutputFileError) as exc:
         print(f"blovl: error: {exc}", file=sys.stderr)
         return 2
+    except PlanningLimitError as exc:
+        flag = _LIMIT_FLAGS.get(getattr(exc, "limit", ""), "")
+        print(f"blovl: no path within the limit: {exc}"
+              + (f" (blovl plan {flag})" if flag else ""), file=sys.stderr)
+        return 3
     except NoPathError as exc:
         print(f"blovl: no path: {exc}", file=sys.stderr)
         return 3

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 
@@ -46,16 +47,39 @@ def number_list(kind: type, *, at_least: float | None = None
     return parse
 
 
-def writable_file(path: str, what: str, error: type[Exception], *,
-                  suffix: str | None = None) -> Path:
-    """``path`` as an output file: its folder exists, it is not a folder, it ends with
-    ``suffix`` if given; ``error`` names the flag and the path otherwise."""
-    p = Path(path)
-    if suffix is not None and p.suffix.lower() != suffix:
-        raise error(f"{what} {path}: must end with {suffix}")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise error(f"{what} {path}: folder {parent} does not exist")
-    if p.is_dir():
-        raise error(f"{what} {path}: is a folder")
-    return p
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.exists() and b.exists():
+            return a.samefile(b)
+    except OSError:
+        pass
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_outputs(outputs: Sequence[tuple[str, str | None]],
+                  inputs: Sequence[str | None] = ()) -> None:
+    """Refuse, before any work starts, outputs that cannot be written safely: what
+    ``planner.io.check_output_path`` refuses (a symlink, a device, a FIFO, a folder; a missing
+    or unwritable folder), an output that is one of the ``inputs``, and two outputs that are
+    the same file. A flight log, appended to as it goes rather than replaced, is held to the
+    same rules.
+
+    Raises OutputFileError (exit 2) naming the flag and the path.
+    """
+    from planner.errors import OutputFileError
+    from planner.io import check_output_path
+
+    seen: list[tuple[str, Path]] = []
+    for flag, path in outputs:
+        if path is None:
+            continue
+        p = Path(path)
+        check_output_path(p, flag)
+        for source in inputs:
+            if source is not None and _same_file(p, Path(source)):
+                raise OutputFileError(f"{flag} {path}: that is the input {source}; refusing to "
+                                      f"overwrite it")
+        for other_flag, other in seen:
+            if _same_file(p, other):
+                raise OutputFileError(f"{flag} and {other_flag} are the same file {path}")
+        seen.append((flag, p))

@@ -27,7 +27,7 @@ import numpy as np
 import planner
 from planner import Obstacle, PlannerConfig, ScenarioError
 
-from .cli_args import number, writable_file
+from .cli_args import check_outputs, number
 from .cli_link import add_link_args, connect, flavour_for, signing_key
 from .director import SAFE_ACTIONS, Director, Exit, FlyConfig
 from .errors import BridgeInputError
@@ -109,7 +109,8 @@ def add_fly_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--log", default=None, metavar="FILE",
                    help="append every event and telemetry sample here as JSON lines")
     g.add_argument("--plot", default=None, metavar="FILE.png",
-                   help="at the end, a picture of the planned paths and the flown track")
+                   help="at the end, a picture of the planned paths and the flown track "
+                        "(.png, .svg or .pdf)")
     g.add_argument("--state-dir", default=None, metavar="DIR",
                    help="where the daemon keeps its state for a restart (default "
                         "$STATE_DIRECTORY, else ~/.local/state/blovl)")
@@ -129,10 +130,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_link_args(p)
     add_fly_args(p)
     p.set_defaults(func=cmd_fly)
-
-
-def _writable_file(path: str | None, what: str, *, suffix: str | None = None) -> Path | None:
-    return None if path is None else writable_file(path, what, BridgeInputError, suffix=suffix)
 
 
 def fly_config(args: argparse.Namespace) -> FlyConfig:
@@ -174,8 +171,14 @@ class Prepared:
 
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
-        self.log_path = _writable_file(args.log, "--log")
-        self.plot_path = _writable_file(args.plot, "--plot", suffix=".png")
+        if args.plot:
+            from .plot import picture_format
+
+            picture_format(args.plot, "--plot")
+        check_outputs([("--plot", args.plot), ("--log", args.log)],
+                      [args.scenario, args.obstacles_file])
+        self.log_path = Path(args.log) if args.log else None
+        self.plot_path = Path(args.plot) if args.plot else None
         signing_key(args)  # a malformed key is refused before anything else
         scenario = planner.load_scenario(args.scenario)
         if scenario.origin is None:
@@ -184,13 +187,6 @@ class Prepared:
         self.scenario = scenario
         self.config = fly_config(args)
         state_dir = Path(args.state_dir) if args.state_dir else state_dir_default()
-        try:
-            state_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise BridgeInputError(f"--state-dir {state_dir}: cannot create it "
-                                   f"({exc.strerror})") from None
-        if not os.access(state_dir, os.W_OK):
-            raise BridgeInputError(f"--state-dir {state_dir}: not writable")
         self.state = StateFile(state_dir / STATE_FILE, digest=scenario_digest(scenario))
         saved = self.state.load()
         self.resume = None if saved is None or saved.get("other_scenario") else saved
@@ -211,6 +207,14 @@ class Prepared:
                                    f"in the state file")
                 extras = kept
                 self.obstacle_file.extras = kept
+        # made last: a refused start leaves nothing behind
+        try:
+            state_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BridgeInputError(f"--state-dir {state_dir}: cannot create it "
+                                   f"({exc.strerror})") from None
+        if not os.access(state_dir, os.W_OK):
+            raise BridgeInputError(f"--state-dir {state_dir}: not writable")
         self.world = World(scenario, extras)
 
 

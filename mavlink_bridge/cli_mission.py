@@ -17,7 +17,7 @@ from typing import Any
 import planner
 from planner import PlannerConfig
 
-from .cli_args import number
+from .cli_args import check_outputs, number
 from .cli_link import add_link_args, connect, flavour_for
 from .cli_planner import plan_scenario
 from .errors import BridgeInputError, LinkError, TransferRejected
@@ -262,6 +262,7 @@ def cmd_download(args: argparse.Namespace) -> int:
     types = _types(args.types)
     if args.out:
         format_of(args.out)  # refuse a bad name before connecting
+        check_outputs([("--out", args.out)])
     link, vehicle, session = connect(args)
     got: dict[int, list] = {}
     with link:
@@ -298,6 +299,7 @@ def cmd_download(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     kind = format_of(args.to)
+    check_outputs([("--to", args.to)], [args.source, args.obstacles])
     source = _load_source(args)
     mf = _bundle(args, source, args.flavour)
     _warn_unverified(args)

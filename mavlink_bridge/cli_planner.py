@@ -8,15 +8,11 @@ import sys
 from pathlib import Path
 
 import planner
-from planner import PlannerConfig, ScenarioError
+from planner import PlannerConfig
 from planner.config import EXTENSION_RULES
 
-from .cli_args import number, number_list, writable_file
+from .cli_args import check_outputs, number, number_list
 from .files import file_digest
-
-
-def _writable(path: str, what: str) -> Path:
-    return writable_file(path, what, ScenarioError)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,8 +25,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "default the paper's 0,10,30,45,60,120,135,150,170)")
     p.add_argument("--extension", choices=EXTENSION_RULES, default="touching",
                    help="what Core counts as an 'extension' of the obstacles on the base line")
+    p.add_argument("--max-time", type=number(float, above=0, at_most=86_400), default=None,
+                   metavar="S", help="stop planning after S seconds with a clear message "
+                                     "(default: no cap)")
+    p.add_argument("--max-iterations", type=number(int, above=0, at_most=1_000_000),
+                   default=None, metavar="N",
+                   help="the planners' cap on their receding-horizon steps (default 200)")
     p.add_argument("--out", help="write the plan JSON here")
-    p.add_argument("--plot", help="write a picture (top view and 3D view) here, PNG")
+    p.add_argument("--plot", help="write a picture (top view and 3D view) here: .png, .svg or "
+                                  ".pdf")
     p.add_argument("--planes", action="store_true",
                    help="draw the rotated planes the planner chose in the picture")
     p.set_defaults(func=cmd_plan)
@@ -55,29 +58,52 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.set_defaults(func=cmd_bench)
 
 
-def plan_scenario(scenario: planner.Scenario, config: PlannerConfig) -> planner.Plan:
+def plan_scenario(scenario: planner.Scenario, config: PlannerConfig, *,
+                  progress: bool = False) -> planner.Plan:
     """planner.plan, after loading the compiled kernels; the first run of an installation
-    compiles them, which takes long enough to say so."""
+    compiles them, which takes long enough to say so. ``progress``: a live line on a
+    terminal while it plans."""
     warm_s = planner.warm_up()
     if warm_s > 2.0:
         print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation; "
               f"later runs load them)", file=sys.stderr)
-    return planner.plan(scenario, config)
+    show = progress and sys.stderr.isatty()
+    shown = []
+
+    def report(p) -> None:
+        left = "" if p.remaining_m is None else f", {p.remaining_m:.0f} m to the target"
+        sys.stderr.write(f"\r\x1b[Kplanning ({p.planner}): {p.iterations} steps{left}, "
+                         f"{p.elapsed_s:.1f} s")
+        sys.stderr.flush()
+        shown.append(True)
+
+    try:
+        return planner.plan(scenario, config, progress=report if show else None)
+    finally:
+        if shown:
+            sys.stderr.write("\r\x1b[K")
+            sys.stderr.flush()
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    out = _writable(args.out, "--out") if args.out else None
-    plot = _writable(args.plot, "--plot") if args.plot else None
+    from .plot import picture_format
+
+    fmt = picture_format(args.plot, "--plot") if args.plot else None
+    check_outputs([("--out", args.out), ("--plot", args.plot)], [args.scenario])
+    out = Path(args.out) if args.out else None
+    plot = Path(args.plot) if args.plot else None
     scenario = planner.load_scenario(args.scenario)
-    kw = {"planner": args.planner, "extension": args.extension}
+    kw = {"planner": args.planner, "extension": args.extension, "max_time_s": args.max_time}
     if args.angles is not None:
         kw["angles_deg"] = args.angles
-    result = plan_scenario(scenario, PlannerConfig(**kw))
+    if args.max_iterations is not None:
+        kw["max_iterations"] = args.max_iterations
+    result = plan_scenario(scenario, PlannerConfig(**kw), progress=True)
     png = None
     if plot is not None:
         from .plot import render_png
 
-        png = render_png(scenario, result, show_planes=args.planes)
+        png = render_png(scenario, result, show_planes=args.planes, fmt=fmt)
     # write only once everything is computed, so that a failure leaves no file behind
     if out is not None:
         doc = result.to_dict()
@@ -104,7 +130,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from planner import benchmark
 
-    out = _writable(args.json_out, "--json") if args.json_out else None
+    check_outputs([("--json", args.json_out)])
+    out = Path(args.json_out) if args.json_out else None
     results: dict = {"machine": benchmark.machine_info()}
     print(benchmark.format_machine(results["machine"]))
     if args.suite in ("table2", "all"):

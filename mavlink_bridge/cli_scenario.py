@@ -69,6 +69,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def cmd_random(args: argparse.Namespace) -> int:
+    from .cli_args import check_outputs
+
+    check_outputs([("--out", args.out)])
     scenario = random_scenario(args.n, seed=args.seed, kind=args.kind, clearance=args.clearance,
                                origin=args.origin, name=args.name)
     out = Path(args.out)

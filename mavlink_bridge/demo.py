@@ -145,8 +145,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from .cli import build_parser
+    from .cli_args import check_outputs
     from .cli_fly import Prepared, fly_prepared
+    from .plot import picture_format
 
+    picture_format(args.plot, "--plot")
+    check_outputs([("--plot", args.plot), ("--log", args.log)], [args.mission])
     scenario = planner.load_scenario(args.mission)
     if scenario.origin is None:
         raise planner.ScenarioError(f"{args.mission}: the demo needs a scenario with an origin")

@@ -433,9 +433,16 @@ def write_waypoints(path: str | os.PathLike, mf: MissionFile) -> None:
 
 def read_waypoints(path: str | os.PathLike, *, flavour: str = "ardupilot") -> MissionFile:
     """Read ``QGC WPL 110``; line 0 is home."""
+    from planner.limits import MAX_FILE_BYTES
+
     p = Path(path)
     try:
-        lines = p.read_text(encoding="utf-8").splitlines()
+        with open(p, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise MissionFileError(f"{p}: the file is more than the limit of {MAX_FILE_BYTES} "
+                                   f"bytes (planner.limits.MAX_FILE_BYTES)")
+        lines = raw.decode("utf-8").splitlines()
     except FileNotFoundError:
         raise MissionFileError(f"{p}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:

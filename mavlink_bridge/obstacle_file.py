@@ -35,6 +35,7 @@ import numpy as np
 
 from planner import Obstacle, Scenario, ScenarioError
 from planner.checks import finite_float
+from planner.limits import MAX_FILE_BYTES
 
 from .errors import BridgeInputError
 from .replan import Extras
@@ -43,8 +44,9 @@ __all__ = ["MAX_BYTES", "ObstacleFile", "ObstacleFileError", "parse_extras"]
 
 log = logging.getLogger(__name__)
 
-#: Larger files are refused (the scenario format needs about 100 bytes per obstacle).
-MAX_BYTES = 32 * 1024 * 1024
+#: Larger files are refused (the scenario format needs about 100 bytes per obstacle): the
+#: planner's limit of any input file.
+MAX_BYTES = MAX_FILE_BYTES
 
 
 class ObstacleFileError(BridgeInputError):

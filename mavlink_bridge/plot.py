@@ -22,8 +22,19 @@ from planner.io import write_bytes_atomic
 from planner.result import Plan, path_length
 from planner.scenario import Obstacle, Scenario
 
-__all__ = ["draw_3d_view", "draw_flight_views", "draw_top_view", "plot_flight", "plot_scenario",
-           "render_flight_png", "render_png"]
+from .errors import BridgeInputError
+
+__all__ = [
+    "PICTURE_FORMATS",
+    "draw_3d_view",
+    "draw_flight_views",
+    "draw_top_view",
+    "picture_format",
+    "plot_flight",
+    "plot_scenario",
+    "render_flight_png",
+    "render_png",
+]
 
 _START_COLOUR = "blue"
 _TARGET_COLOUR = "magenta"
@@ -33,6 +44,20 @@ _POPUP_FACE = (1.0, 0.55, 0.0)  # dark orange
 _POPUP_EDGE = (0.25, 0.12, 0.0)  # dark brown
 _GREYS = "Greys"
 _GREY_RANGE = (0.25, 0.85)  # the part of the grey map used: light for low obstacles, dark for tall
+
+
+#: Picture formats by file extension (matplotlib's names).
+PICTURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+
+
+def picture_format(path: str | os.PathLike, what: str = "picture") -> str:
+    """The picture format of ``path`` from its extension; BridgeInputError for another one
+    (so that a picture never holds bytes of another format than its name says)."""
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    if suffix not in PICTURE_FORMATS:
+        raise BridgeInputError(f"{what} {os.fspath(path)}: unknown picture format "
+                               f"{suffix or '(none)'!r}; use .png, .svg or .pdf")
+    return PICTURE_FORMATS[suffix]
 
 
 def plot_scenario(scenario: Scenario, plan: Plan | None = None,
@@ -51,14 +76,15 @@ def plot_scenario(scenario: Scenario, plan: Plan | None = None,
     dpi : resolution of the picture, dots per inch.
     """
     write_bytes_atomic(path, render_png(scenario, plan, show_planes=show_planes, title=title,
-                                        dpi=dpi))
+                                        dpi=dpi, fmt=picture_format(path)))
 
 
 def render_png(scenario: Scenario, plan: Plan | None = None, *, show_planes: bool = False,
-               title: str | None = None, dpi: int = 110) -> bytes:
-    """The PNG of :func:`plot_scenario` as bytes."""
+               title: str | None = None, dpi: int = 110, fmt: str = "png") -> bytes:
+    """The picture of :func:`plot_scenario` as bytes (``fmt``: png, svg or pdf)."""
     scene, lines, planes = _prepare(scenario, plan, show_planes)
-    return _render(scenario, scene, lines, planes, _title(scenario, plan, title, len(planes)), dpi)
+    return _render(scenario, scene, lines, planes, _title(scenario, plan, title, len(planes)),
+                   dpi, fmt)
 
 
 def draw_top_view(ax: Any, scenario: Scenario, plan: Plan | None = None, *,
@@ -77,18 +103,18 @@ def plot_flight(path: str | os.PathLike, scenario: Scenario, *, planned: Sequenc
                 flown: np.ndarray | None = None, extra_obstacles: Sequence[Obstacle] = (),
                 replans: Sequence[np.ndarray] = (), title: str | None = None,
                 dpi: int = 110) -> None:
-    """Write the PNG of :func:`render_flight_png` to ``path`` (atomically, like
-    :func:`plot_scenario`)."""
+    """Write the picture of :func:`render_flight_png` to ``path`` (atomically, like
+    :func:`plot_scenario`; the format from the extension)."""
     write_bytes_atomic(path, render_flight_png(
         scenario, planned=planned, flown=flown, extra_obstacles=extra_obstacles,
-        replans=replans, title=title, dpi=dpi))
+        replans=replans, title=title, dpi=dpi, fmt=picture_format(path)))
 
 
 def render_flight_png(scenario: Scenario, *, planned: Sequence[np.ndarray],
                       flown: np.ndarray | None = None, extra_obstacles: Sequence[Obstacle] = (),
                       replans: Sequence[np.ndarray] = (), title: str | None = None,
-                      dpi: int = 110) -> bytes:
-    """A PNG of a flight: the top view on the left, a 3D view on the right, as :func:`render_png`.
+                      dpi: int = 110, fmt: str = "png") -> bytes:
+    """A picture (``fmt``: png, svg or pdf) of a flight: the top view on the left, a 3D view on the right, as :func:`render_png`.
 
     Parameters
     ----------
@@ -115,7 +141,7 @@ def render_flight_png(scenario: Scenario, *, planned: Sequence[np.ndarray],
     flight = _Flight(planned, flown, extra_obstacles, replans)
     scene, lines = flight.prepare(scenario)
     return _render(scenario, scene, lines, [], flight.title(scenario) if title is None else title,
-                   dpi)
+                   dpi, fmt)
 
 
 def draw_flight_views(top: Any, ax3: Any, scenario: Scenario, *, planned: Sequence[np.ndarray],
@@ -132,7 +158,7 @@ def draw_flight_views(top: Any, ax3: Any, scenario: Scenario, *, planned: Sequen
 
 
 def _render(scenario: Scenario, scene: _Scene, lines: list[_Line], planes: list[np.ndarray],
-            title: str, dpi: int) -> bytes:
+            title: str, dpi: int, fmt: str = "png") -> bytes:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -145,7 +171,9 @@ def _render(scenario: Scenario, scene: _Scene, lines: list[_Line], planes: list[
         _draw_3d(ax3, scenario, scene, lines, planes)
         fig.suptitle(title, fontsize=13)
         buf = io.BytesIO()
-        fig.savefig(buf, format="png")
+        if fmt not in PICTURE_FORMATS.values():
+            raise BridgeInputError(f"picture format {fmt!r}: use png, svg or pdf")
+        fig.savefig(buf, format=fmt)
         return buf.getvalue()
     finally:
         fig.clear()

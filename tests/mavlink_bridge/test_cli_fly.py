@@ -31,7 +31,7 @@ def run(argv, capsys):
 
 
 @pytest.mark.parametrize("extra, words", [
-    (["--plot", "flight.jpg"], "--plot flight.jpg: must end with .png"),
+    (["--plot", "flight.jpg"], "--plot flight.jpg: unknown picture format '.jpg'"),
     (["--log", "/no/such/folder/log.jsonl"], "folder /no/such/folder does not exist"),
     (["--signing-key", ""], "signing key"),
     (["--max-deviation", "0"], "--max-deviation: must be > 0"),

@@ -90,7 +90,8 @@ def test_impossible_clearance_exits_2_and_keeps_the_old_file(tmp_path, capsys):
 def test_unwritable_out_exits_2(tmp_path, capsys):
     out = tmp_path / "missing-folder" / "s.json"
     assert run(["scenario", "random", "--n", "5", "--seed", "0", "--out", str(out)]) == 2
-    assert "cannot write" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--out" in err and "missing-folder does not exist" in err  # said before any work
     assert not out.parent.exists()
 
 
