@@ -196,7 +196,7 @@ def _load_source(args: argparse.Namespace) -> tuple[Any, Any, MissionFile | None
         return plan, (checks[0][0] if checks else None), None
     scenario = planner.load_scenario(path)
     config = PlannerConfig(planner=args.planner) if args.planner else PlannerConfig()
-    plan = plan_scenario(scenario, config)  # verified by the planner
+    plan = plan_scenario(scenario, config, progress=True)  # verified by the planner
     if args.obstacles:
         verify_against(plan.waypoints, planner.load_scenario(args.obstacles),
                        what=args.source, against=args.obstacles)

@@ -250,8 +250,8 @@ def test_malformed_input(case, tmp_path, capsys, monkeypatch):
     assert got == code, err
     assert words in err, err
     assert "Traceback" not in err
-    lines = [line for line in err.splitlines() if line.startswith("blovl") or
-             line.startswith("usage") or "error:" in line]
+    lines = [line for line in err.splitlines()
+             if line.startswith(("blovl", "usage")) or "error:" in line]
     assert lines and len([x for x in lines if "error" in x]) == 1, err
     assert _snapshot(tmp_path) == before, "a file was written or changed"
 
