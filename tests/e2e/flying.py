@@ -86,10 +86,15 @@ class FlyProcess:
         self.records += new
         return new
 
-    def wait_for(self, predicate, timeout_s: float, what: str):
-        """The first log record (old or new) for which ``predicate`` is true."""
+    def mark(self) -> int:
+        """The number of log records so far (to wait for one written after now)."""
+        self.poll_log()
+        return len(self.records)
+
+    def wait_for(self, predicate, timeout_s: float, what: str, *, since: int = 0):
+        """The first log record from number ``since`` on for which ``predicate`` is true."""
         end = time.monotonic() + timeout_s
-        seen = 0
+        seen = since
         while True:
             self.poll_log()
             for r in self.records[seen:]:
@@ -107,9 +112,10 @@ class FlyProcess:
                 raise AssertionError(f"no {what} within {timeout_s} s:\n{self.output}")
             time.sleep(0.02)  # polling a file that another process appends to
 
-    def event(self, kind: str, timeout_s: float = 60.0, where=lambda r: True) -> dict:
+    def event(self, kind: str, timeout_s: float = 60.0, where=lambda r: True, *,
+              since: int = 0) -> dict:
         return self.wait_for(lambda r: r.get("event") == kind and where(r), timeout_s,
-                             f"event {kind!r}")
+                             f"event {kind!r}", since=since)
 
     def events(self, kind: str) -> list[dict]:
         self.poll_log()

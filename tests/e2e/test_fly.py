@@ -100,13 +100,16 @@ def test_fly_replans_round_a_pop_up_and_flies_to_a_new_target(flavour, tmp_path)
             ob = popup_obstacle(last_path(fly), now_position(fly), ahead_m=120.0,
                                 clearance=s.clearance, target=s.target, size_m=30.0)
             assert ob is not None
+            mark = fly.mark()  # (the wind may have made it replan before)
             write_json_atomic(obstacles_file, {"obstacles": [ob.to_dict()]})
-            replan = fly.event("replanned", 30.0)
-            assert replan["reason"] == "blocked" and "file:popup" in replan["detail"]
+            replan = fly.event("replanned", 30.0, since=mark,
+                               where=lambda r: "file:popup" in r["detail"])
+            assert replan["reason"] == "blocked"
             # then a new target, with the pop-up kept
+            mark = fly.mark()
             write_json_atomic(obstacles_file, {"obstacles": [ob.to_dict()],
                                                "target": new_target})
-            fly.event("replanned", 30.0, where=lambda r: r["reason"] == "obstacles")
+            fly.event("replanned", 30.0, since=mark, where=lambda r: r["reason"] == "obstacles")
             assert fly.wait(120.0) == 0, fly.output
         finally:
             fly.close()
@@ -134,10 +137,11 @@ def test_link_loss_is_survived_and_a_restart_carries_on_the_flight(flavour, tmp_
             try:
                 fly.event("started", 40.0)
                 fly.event("reached", 30.0, where=lambda r: r["seq"] >= 2)
+                mark = fly.mark()
                 relay.cut()           # a few seconds out of range
-                fly.event("link", 10.0, where=lambda r: "no telemetry" in r["text"])
+                fly.event("link", 10.0, where=lambda r: "no telemetry" in r["text"], since=mark)
                 relay.restore()
-                fly.event("link", 10.0, where=lambda r: "back" in r["text"])
+                fly.event("link", 10.0, where=lambda r: "back" in r["text"], since=mark)
                 seq = fly.event("reached", 30.0, where=lambda r: r["seq"] >= 4)["seq"]
                 fly.kill()            # the process dies mid-flight
                 assert fly.wait(10) != 0
