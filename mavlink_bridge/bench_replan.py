@@ -45,6 +45,7 @@ import numpy as np
 
 import planner
 from planner import ScenarioError
+from planner.geodesy import enu_to_wgs84
 from planner.io import write_json_atomic
 
 from .bench_city import manhattan_path
@@ -52,7 +53,6 @@ from .demo import DEMO_MISSION, free_udp_port, popup_obstacle
 from .director import Director, Event, Exit, Phase
 from .errors import BridgeError
 from .fly import Console
-from .geodesy import enu_to_wgs84
 
 __all__ = ["SCENARIOS", "TRIGGERS", "flights_for_runs", "format_replan_table",
            "run_replan_benchmark"]

@@ -36,9 +36,8 @@ from .mission import (
     FLAVOURS,
     MissionOptions,
 )
-from .protocol import MissionResult, MissionType
+from .protocol import MISSION_TYPE_NAMES, MissionResult, MissionType
 from .service import build_bundle, mission_path_enu, upload_parts, verify_against
-from .transfer import MISSION_TYPE_NAMES
 
 __all__ = ["register"]
 

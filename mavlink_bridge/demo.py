@@ -24,6 +24,7 @@ import numpy as np
 
 import planner
 from planner import Obstacle
+from planner.geodesy import wgs84_to_enu
 from planner.io import write_json_atomic
 from planner.scenario import point_prism_distance
 from sitl_mock.track import read_track
@@ -31,7 +32,6 @@ from sitl_mock.track import read_track
 from .cli_args import number
 from .director import Director
 from .errors import BridgeInputError
-from .geodesy import wgs84_to_enu
 
 __all__ = ["DEMO_MISSION", "popup_obstacle", "register", "track_enu"]
 

@@ -8,6 +8,8 @@
      |    +-- MissionBuildError   a plan cannot become a mission (no origin, bad option, too long)
      |    +-- LinkURLError        a connection URL or signing key is malformed
      +-- LinkError                the link cannot be opened, or no autopilot answers on it
+     +-- LocalProtocolError       our code drove a protocol state machine wrongly (a bug, not
+     |                            the vehicle's fault), e.g. a transfer started twice
      +-- TransferError            a mission transfer failed; names operation, step and result code
      |    +-- TransferTimeout     the vehicle stopped answering, after the retries
      |    +-- TransferRejected    the vehicle answered with an error MISSION_ACK or COMMAND_ACK
@@ -27,6 +29,7 @@ __all__ = [
     "BridgeInputError",
     "LinkError",
     "LinkURLError",
+    "LocalProtocolError",
     "MissionBuildError",
     "MissionFileError",
     "RemoteProtocolError",
@@ -61,6 +64,11 @@ class LinkURLError(BridgeInputError):
 
 class LinkError(BridgeError):
     """The connection cannot be opened, breaks, or no autopilot heartbeat arrives on it."""
+
+
+class LocalProtocolError(BridgeError):
+    """We, not the vehicle, broke the protocol: a state machine was driven out of order (a
+    transfer started twice). The counterpart of :class:`RemoteProtocolError`."""
 
 
 class TransferError(BridgeError):

@@ -9,7 +9,8 @@ fence and rally items, and the home position apart (``.plan`` calls it
 Coordinates are written so that reading them back gives the same degE7 integers, and params
 and altitudes the same float32 values (NaN is ``null`` in JSON and ``nan`` in ``.waypoints``).
 Every write is atomic (a failed write leaves no half-written file); every read error names the
-file and the place.
+file and the place. The GeoJSON document (and its geodesy) is :mod:`planner.geojson`'s; this
+module writes and reads the file.
 """
 
 from __future__ import annotations
@@ -26,18 +27,18 @@ import numpy as np
 
 from planner.checks import one_of
 from planner.errors import ScenarioError
+from planner.geojson import geojson_document, path_from_geojson
 from planner.io import read_json, write_bytes_atomic
 
 from .errors import BridgeInputError, MissionFileError
-from .geodesy import deg_to_e7, enu_to_wgs84
 from .mission import FLAVOURS, renumber
 from .protocol import GLOBAL_FRAMES, Cmd, Frame, MissionItem, MissionType
+from .units import deg_to_e7
 
 __all__ = [
     "FORMATS",
     "MissionFile",
     "format_of",
-    "geojson_document",
     "read_geojson_path",
     "read_items_json",
     "read_mission_file",
@@ -532,74 +533,26 @@ def read_items_json(path: str | os.PathLike) -> MissionFile:
         raise MissionFileError(f"{where}: {exc}") from None
 
 
-# -- GeoJSON ----------------------------------------------------------------------------------
-
-def _ring_lonlat(footprint_enu: np.ndarray, origin: Any) -> list[list[float]]:
-    pts = np.column_stack([footprint_enu, np.zeros(len(footprint_enu))])
-    lla = enu_to_wgs84(pts, origin)
-    ring = [[float(lon), float(lat)] for lat, lon, _ in lla]
-    return [*ring, ring[0]]  # closed; the footprint is counter-clockwise, and so is the ring
-
-
-def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> dict:
-    """A FeatureCollection: the path (LineString, [lon, lat, alt above the origin]), start and
-    target points, and the scenario's obstacles (Polygons with ``base``/``top`` in metres).
-
-    The start/target points and obstacles use the conventions of
-    ``planner.scenario_from_geojson`` (which reads polygons and points, not the path line), so
-    the scenario can be read back from the same file once the path feature is left out.
-    """
-    o = origin or getattr(plan, "origin", None) or getattr(scenario, "origin", None)
-    if o is None:
-        raise BridgeInputError("geojson: the plan has no geographic origin")
-    w = np.asarray(plan.waypoints, dtype=float)
-    lla = enu_to_wgs84(w, o)
-    coords = [[float(lon), float(lat), float(alt)] for lat, lon, alt in lla]
-    feats: list[dict] = [
-        {"type": "Feature", "properties": {"kind": "path", "planner": getattr(plan, "planner", ""),
-                                           "length_m": float(getattr(plan, "length_m", 0.0)),
-                                           "altitude": "metres above the origin"},
-         "geometry": {"type": "LineString", "coordinates": coords}},
-        {"type": "Feature", "properties": {"role": "start"},
-         "geometry": {"type": "Point", "coordinates": coords[0]}},
-        {"type": "Feature", "properties": {"role": "target"},
-         "geometry": {"type": "Point", "coordinates": coords[-1]}},
-    ]
-    props: dict[str, Any] = {"name": getattr(plan, "scenario_name", "") or "plan",
-                             "origin": {"lat": o.lat_deg, "lon": o.lon_deg, "alt": o.alt_m}}
-    if scenario is not None:
-        props.update(name=scenario.name, clearance=scenario.clearance, min_alt=scenario.min_alt)
-        if scenario.max_alt is not None:
-            props["max_alt"] = scenario.max_alt
-        for ob in scenario.obstacles:
-            feats.append({"type": "Feature",
-                          "properties": {"id": ob.id, "base": ob.base, "top": ob.top},
-                          "geometry": {"type": "Polygon",
-                                       "coordinates": [_ring_lonlat(ob.footprint, o)]}})
-    return {"type": "FeatureCollection", "properties": props, "features": feats}
-
+# -- GeoJSON (planner.geojson owns the format) -----------------------------------------------
 
 def write_geojson(path: str | os.PathLike, plan: Any, *, scenario: Any = None,
                   origin: Any = None) -> None:
-    write_bytes_atomic(path, _dump(geojson_document(plan, scenario=scenario, origin=origin)))
+    """Write ``planner.geojson.geojson_document(plan, ...)`` to ``path``, atomically."""
+    try:
+        doc = geojson_document(plan, scenario=scenario, origin=origin)
+    except ScenarioError as exc:  # no origin: an input the bridge cannot export
+        raise BridgeInputError(str(exc)) from None
+    write_bytes_atomic(path, _dump(doc))
 
 
 def read_geojson_path(path: str | os.PathLike) -> np.ndarray:
-    """(N, 3) [lat_deg, lon_deg, alt above origin] of the path LineString of a GeoJSON file."""
-    where = str(path)
-    doc = _obj(_load_json(path), where)
-    for k, f in enumerate(_list(doc.get("features"), f"{where}: features")):
-        g = _obj(_obj(f, f"{where}: feature {k}").get("geometry"), f"{where}: feature {k}")
-        if g.get("type") == "LineString":
-            rows = []
-            for j, c in enumerate(_list(g.get("coordinates"), f"{where}: feature {k}")):
-                if not isinstance(c, list) or len(c) != 3:
-                    raise MissionFileError(f"{where}: feature {k} position {j}: expected "
-                                           f"[lon, lat, alt], got {c!r}")
-                lon, lat, alt = (_num(v, f"{where}: feature {k}", null_ok=False) for v in c)
-                rows.append([lat, lon, alt])
-            return np.array(rows, dtype=float).reshape(-1, 3)
-    raise MissionFileError(f"{where}: no LineString path feature")
+    """(N, 3) [lat_deg, lon_deg, alt above origin] of the path LineString of a GeoJSON file
+    (``planner.geojson.path_from_geojson``)."""
+    doc = _load_json(path)
+    try:
+        return path_from_geojson(doc, where=str(path))
+    except ScenarioError as exc:
+        raise MissionFileError(str(exc)) from None
 
 
 # -- by file name -----------------------------------------------------------------------------

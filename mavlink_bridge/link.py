@@ -2,11 +2,14 @@
 
 - :func:`parse_url`: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
   ``serial:DEVICE[:BAUD]`` or a bare device path (``/dev/ttyACM0``, ``COM3``) with a baud rate.
-- :class:`Codec`: our :mod:`~mavlink_bridge.protocol` messages <-> MAVLink 2 bytes, with its own
+- :func:`to_pymavlink` / :func:`from_pymavlink`: our :mod:`~mavlink_bridge.protocol` messages
+  <-> pymavlink's, both driven by one table (``_WIRE``).
+- :class:`Codec`: our messages <-> MAVLink 2 bytes, with its own
   ``pymavlink.dialects.v20.common.MAVLink`` instance (so no global dialect, always MAVLink 2),
   the sender's ids, and optional MAVLink 2 signing.
-- :class:`Link`: a connection (pymavlink's transports carry the bytes; our codec frames them)
-  that sends messages and receives them with a timeout, never returning None.
+- :class:`Transport`: what the drivers need of a link; :class:`Link` is the real one, a
+  connection (pymavlink's transports carry the bytes; our codec frames them) that sends
+  messages and receives them with a timeout, never returning None.
 - :func:`wait_for_autopilot`: the autopilot found by its heartbeat (autopilot != INVALID).
 
 Ids: a companion computer takes the vehicle's sysid and component 191 and sends heartbeats as
@@ -26,9 +29,11 @@ import math
 import re
 import select
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from functools import cached_property
+from dataclasses import fields as dataclass_fields
+from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -38,6 +43,7 @@ from .protocol import (
     CommandAck,
     CommandLong,
     ExtendedSysState,
+    Flavour,
     GlobalPositionInt,
     GpsRawInt,
     Heartbeat,
@@ -69,8 +75,9 @@ __all__ = [
     "Identity",
     "Link",
     "Received",
+    "Transport",
     "Vehicle",
-    "flavour_of",
+    "heartbeat_of",
     "from_pymavlink",
     "open_link",
     "parse_signing_key",
@@ -81,152 +88,167 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-COMPANION_COMPONENT = 191  # MAV_COMP_ID_ONBOARD_COMPUTER
+COMPANION_COMPONENT = mavlink2.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 GCS_SYSTEM = 255
-GCS_COMPONENT = 190  # MAV_COMP_ID_MISSIONPLANNER
+GCS_COMPONENT = mavlink2.MAV_COMP_ID_MISSIONPLANNER  # 190
 DEFAULT_BAUD = 57600
-_MAV_STATE_ACTIVE = 4
 
 
 # -- messages <-> pymavlink -------------------------------------------------------------------
+# One table, :data:`_WIRE`, maps each of our message classes to its pymavlink message(s); both
+# directions read it. By default a dataclass field is the pymavlink field of the same name;
+# ``convert`` says otherwise for a field (a tuple of pymavlink fields, or other units), ``form``
+# names the values of our fields that this pymavlink message stands for (``legacy=True`` for
+# MISSION_REQUEST), and ``sent`` gives what to send in the pymavlink fields we do not keep
+# (others go as 0).
 
-def _item_from(m: Any, legacy: bool) -> MissionItem:
-    x, y = m.x, m.y
-    if legacy:
-        # MISSION_ITEM carries degrees as float32 for global frames; other frames raw values.
-        scale = 1e7 if m.frame in GLOBAL_FRAMES else 1.0
-        x, y = round(float(x) * scale), round(float(y) * scale)
-    return MissionItem(seq=m.seq, frame=m.frame, command=m.command, current=m.current,
-                       autocontinue=m.autocontinue, param1=m.param1, param2=m.param2,
-                       param3=m.param3, param4=m.param4, x=int(x), y=int(y), z=m.z,
-                       mission_type=getattr(m, "mission_type", 0))
+@dataclass(frozen=True)
+class _Convert:
+    """One field of ours from pymavlink's fields ``theirs``: ``read(*values)`` makes it,
+    ``write(value)`` gives the values back, in the order of ``theirs``."""
+
+    theirs: tuple[str, ...]
+    read: Callable[..., Any]
+    write: Callable[[Any], tuple]
 
 
-#: Telemetry messages whose fields carry the MAVLink names: pymavlink name -> (our class, the
-#: fields in the order of pymavlink's constructor, with values for the ones we do not keep).
-_TELEMETRY: dict[str, tuple[type, tuple[str, ...], dict[str, Any]]] = {
-    "GLOBAL_POSITION_INT": (GlobalPositionInt, ("time_boot_ms", "lat", "lon", "alt",
-                                                "relative_alt", "vx", "vy", "vz", "hdg"), {}),
-    "GPS_RAW_INT": (GpsRawInt, ("time_usec", "fix_type", "lat", "lon", "alt", "eph", "epv",
-                                "vel", "cog", "satellites_visible"),
-                    {"time_usec": 0, "alt": 0, "eph": 65535, "epv": 65535, "vel": 65535,
-                     "cog": 65535}),
-    "HOME_POSITION": (HomePosition, ("latitude", "longitude", "altitude", "x", "y", "z", "q",
-                                     "approach_x", "approach_y", "approach_z"),
-                      {"x": 0.0, "y": 0.0, "z": 0.0, "q": [1.0, 0.0, 0.0, 0.0],
-                       "approach_x": 0.0, "approach_y": 0.0, "approach_z": 0.0}),
-    "EXTENDED_SYS_STATE": (ExtendedSysState, ("vtol_state", "landed_state"), {}),
-    "MISSION_ITEM_REACHED": (MissionItemReached, ("seq",), {}),
-}
-_TELEMETRY_NAME = {cls: name for name, (cls, _, _) in _TELEMETRY.items()}
+@dataclass(frozen=True)
+class _Wire:
+    """Our message class ``cls`` as the pymavlink message ``name``."""
+
+    cls: type[Message]
+    name: str
+    form: dict[str, Any] = field(default_factory=dict)
+    convert: dict[str, _Convert] = field(default_factory=dict)
+    sent: dict[str, Any] = field(default_factory=dict)
+
+    @cached_property
+    def pymavlink_class(self) -> type:
+        return mavlink2.mavlink_map[getattr(mavlink2, f"MAVLINK_MSG_ID_{self.name}")]
+
+    @cached_property
+    def carried(self) -> tuple[tuple[str, _Convert | None], ...]:
+        """Our fields it carries, each with its conversion (None: the pymavlink field of that
+        name, as it is)."""
+        return tuple((f.name, self.convert.get(f.name)) for f in dataclass_fields(self.cls)
+                     if f.name not in self.form)
+
+    @cached_property
+    def filler(self) -> dict[str, Any]:
+        """What goes in the pymavlink fields none of ours carries: ``sent``, or zeros."""
+        cls = self.pymavlink_class
+        ours = {t for name, conv in self.carried for t in ((name,) if conv is None
+                                                            else conv.theirs)}
+        out = {}
+        for name, kind, n in zip(cls.fieldnames, cls.fieldtypes, cls.array_lengths):
+            if name not in ours:
+                out[name] = self.sent.get(name, b"" if kind == "char" else [0] * n if n else 0)
+        return out
+
+    def matches(self, msg: Message) -> bool:
+        return all(getattr(msg, k) == v for k, v in self.form.items())
+
+
+_ITEM_FIELDS = tuple(f.name for f in dataclass_fields(MissionItem))
+
+
+def _item_of_int(*values: Any) -> MissionItem:
+    return MissionItem(**dict(zip(_ITEM_FIELDS, values)))
+
+
+def _int_of_item(item: MissionItem) -> tuple:
+    return tuple(getattr(item, f) for f in _ITEM_FIELDS)
+
+
+def _degrees_scale(frame: int) -> float:
+    # The float MISSION_ITEM carries degrees for global frames, raw values for the others.
+    return 1e7 if frame in GLOBAL_FRAMES else 1.0
+
+
+def _item_of_float(*values: Any) -> MissionItem:
+    v = dict(zip(_ITEM_FIELDS, values))
+    scale = _degrees_scale(v["frame"])
+    # round, not truncate: float32 degrees hold about 7 digits
+    return MissionItem(**{**v, "x": round(float(v["x"]) * scale),
+                          "y": round(float(v["y"]) * scale)})
+
+
+def _float_of_item(item: MissionItem) -> tuple:
+    scale = _degrees_scale(item.frame)
+    return tuple(getattr(item, f) / scale if f in ("x", "y") else getattr(item, f)
+                 for f in _ITEM_FIELDS)
+
+
+def _text_of(raw: Any) -> str:
+    text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
+    return text.rstrip("\x00")
+
+
+_PARAMS = tuple(f"param{n}" for n in range(1, 8))
+_ITEM_INT = _Convert(_ITEM_FIELDS, _item_of_int, _int_of_item)
+_ITEM_FLOAT = _Convert(_ITEM_FIELDS, _item_of_float, _float_of_item)
+
+_WIRE: tuple[_Wire, ...] = (
+    _Wire(Heartbeat, "HEARTBEAT", sent={"mavlink_version": 3}),  # what every MAVLink sends
+    _Wire(MissionRequest, "MISSION_REQUEST_INT", form={"legacy": False}),
+    _Wire(MissionRequest, "MISSION_REQUEST", form={"legacy": True}),
+    _Wire(MissionItemInt, "MISSION_ITEM_INT", form={"legacy": False},
+          convert={"item": _ITEM_INT}),
+    _Wire(MissionItemInt, "MISSION_ITEM", form={"legacy": True}, convert={"item": _ITEM_FLOAT}),
+    _Wire(MissionAck, "MISSION_ACK"),
+    _Wire(MissionCount, "MISSION_COUNT"),
+    _Wire(MissionRequestList, "MISSION_REQUEST_LIST"),
+    _Wire(MissionClearAll, "MISSION_CLEAR_ALL"),
+    _Wire(MissionSetCurrent, "MISSION_SET_CURRENT"),
+    _Wire(MissionCurrent, "MISSION_CURRENT"),
+    _Wire(CommandLong, "COMMAND_LONG",
+          convert={"params": _Convert(_PARAMS, lambda *p: p, tuple)}),
+    _Wire(CommandAck, "COMMAND_ACK"),
+    _Wire(Timesync, "TIMESYNC"),
+    _Wire(StatusText, "STATUSTEXT",
+          convert={"text": _Convert(("text",), _text_of, lambda t: (t.encode()[:50],))}),
+    # telemetry
+    _Wire(GlobalPositionInt, "GLOBAL_POSITION_INT"),
+    _Wire(GpsRawInt, "GPS_RAW_INT", sent={"eph": 65535, "epv": 65535, "vel": 65535,
+                                          "cog": 65535}),
+    _Wire(HomePosition, "HOME_POSITION", sent={"q": [1.0, 0.0, 0.0, 0.0]}),
+    _Wire(ExtendedSysState, "EXTENDED_SYS_STATE"),
+    _Wire(MissionItemReached, "MISSION_ITEM_REACHED"),
+)
+_BY_NAME = {w.name: w for w in _WIRE}
+_BY_CLASS: dict[type, list[_Wire]] = {}
+for _w in _WIRE:
+    _BY_CLASS.setdefault(_w.cls, []).append(_w)
 
 
 def from_pymavlink(m: Any) -> Message:
     """A pymavlink message as one of ours (:class:`Unknown` for the rest)."""
     name = m.get_type()
-    telemetry = _TELEMETRY.get(name)
-    if telemetry is not None:
-        cls, names, unused = telemetry
-        return cls(**{f: getattr(m, f) for f in names if f not in unused})
-    if name == "HEARTBEAT":
-        return Heartbeat(type=m.type, autopilot=m.autopilot, base_mode=m.base_mode,
-                         custom_mode=m.custom_mode, system_status=m.system_status)
-    if name in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-        return MissionRequest(target_system=m.target_system,
-                              target_component=m.target_component, seq=m.seq,
-                              mission_type=getattr(m, "mission_type", 0),
-                              legacy=name == "MISSION_REQUEST")
-    if name in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-        return MissionItemInt(target_system=m.target_system,
-                              target_component=m.target_component,
-                              item=_item_from(m, name == "MISSION_ITEM"),
-                              legacy=name == "MISSION_ITEM")
-    if name == "MISSION_ACK":
-        return MissionAck(target_system=m.target_system, target_component=m.target_component,
-                          type=m.type, mission_type=getattr(m, "mission_type", 0))
-    if name == "MISSION_COUNT":
-        return MissionCount(target_system=m.target_system, target_component=m.target_component,
-                            count=m.count, mission_type=getattr(m, "mission_type", 0))
-    if name == "MISSION_REQUEST_LIST":
-        return MissionRequestList(target_system=m.target_system,
-                                  target_component=m.target_component,
-                                  mission_type=getattr(m, "mission_type", 0))
-    if name == "MISSION_CLEAR_ALL":
-        return MissionClearAll(target_system=m.target_system,
-                               target_component=m.target_component,
-                               mission_type=getattr(m, "mission_type", 0))
-    if name == "MISSION_SET_CURRENT":
-        return MissionSetCurrent(target_system=m.target_system,
-                                 target_component=m.target_component, seq=m.seq)
-    if name == "MISSION_CURRENT":
-        return MissionCurrent(seq=m.seq, total=getattr(m, "total", 0),
-                              mission_state=getattr(m, "mission_state", 0))
-    if name == "COMMAND_ACK":
-        return CommandAck(command=m.command, result=m.result,
-                          target_system=getattr(m, "target_system", 0),
-                          target_component=getattr(m, "target_component", 0))
-    if name == "COMMAND_LONG":
-        return CommandLong(target_system=m.target_system, target_component=m.target_component,
-                           command=m.command, confirmation=m.confirmation,
-                           params=(m.param1, m.param2, m.param3, m.param4, m.param5, m.param6,
-                                   m.param7))
-    if name == "TIMESYNC":
-        return Timesync(tc1=m.tc1, ts1=m.ts1)
-    if name == "STATUSTEXT":
-        text = m.text.decode("utf-8", "replace") if isinstance(m.text, bytes) else str(m.text)
-        return StatusText(severity=m.severity, text=text.rstrip("\x00"))
-    return Unknown(name=name)
+    wire = _BY_NAME.get(name)
+    if wire is None:
+        return Unknown(name=name)
+    values = dict(wire.form)
+    for ours, conv in wire.carried:
+        theirs = (ours,) if conv is None else conv.theirs
+        if not all(hasattr(m, f) for f in theirs):
+            continue  # a field this pymavlink does not have: our default
+        got = [getattr(m, f) for f in theirs]
+        values[ours] = got[0] if conv is None else conv.read(*got)
+    return wire.cls(**values)
 
 
 def to_pymavlink(msg: Message) -> Any:
     """One of our messages as a pymavlink ``common`` (MAVLink 2) message object."""
-    name = _TELEMETRY_NAME.get(type(msg))
-    if name is not None:
-        _, names, unused = _TELEMETRY[name]
-        cls = getattr(mavlink2, f"MAVLink_{name.lower()}_message")
-        return cls(*(unused[f] if f in unused else getattr(msg, f) for f in names))
-    if isinstance(msg, MissionItemInt):
-        it = msg.item
-        return mavlink2.MAVLink_mission_item_int_message(
-            msg.target_system, msg.target_component, it.seq, it.frame, it.command, it.current,
-            it.autocontinue, it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z,
-            it.mission_type)
-    if isinstance(msg, MissionRequest):
-        cls = (mavlink2.MAVLink_mission_request_message if msg.legacy
-               else mavlink2.MAVLink_mission_request_int_message)
-        return cls(msg.target_system, msg.target_component, msg.seq, msg.mission_type)
-    if isinstance(msg, MissionCount):
-        return mavlink2.MAVLink_mission_count_message(msg.target_system, msg.target_component,
-                                                      msg.count, msg.mission_type)
-    if isinstance(msg, MissionAck):
-        return mavlink2.MAVLink_mission_ack_message(msg.target_system, msg.target_component,
-                                                    msg.type, msg.mission_type)
-    if isinstance(msg, MissionRequestList):
-        return mavlink2.MAVLink_mission_request_list_message(
-            msg.target_system, msg.target_component, msg.mission_type)
-    if isinstance(msg, MissionClearAll):
-        return mavlink2.MAVLink_mission_clear_all_message(
-            msg.target_system, msg.target_component, msg.mission_type)
-    if isinstance(msg, MissionSetCurrent):
-        return mavlink2.MAVLink_mission_set_current_message(msg.target_system,
-                                                            msg.target_component, msg.seq)
-    if isinstance(msg, MissionCurrent):
-        return mavlink2.MAVLink_mission_current_message(msg.seq, msg.total, msg.mission_state)
-    if isinstance(msg, CommandLong):
-        return mavlink2.MAVLink_command_long_message(
-            msg.target_system, msg.target_component, msg.command, msg.confirmation,
-            *msg.params)
-    if isinstance(msg, CommandAck):
-        return mavlink2.MAVLink_command_ack_message(
-            msg.command, msg.result, 0, 0, msg.target_system, msg.target_component)
-    if isinstance(msg, Heartbeat):
-        return mavlink2.MAVLink_heartbeat_message(msg.type, msg.autopilot, msg.base_mode,
-                                                  msg.custom_mode, msg.system_status, 3)
-    if isinstance(msg, Timesync):
-        return mavlink2.MAVLink_timesync_message(msg.tc1, msg.ts1)
-    if isinstance(msg, StatusText):
-        return mavlink2.MAVLink_statustext_message(msg.severity, msg.text.encode()[:50])
-    raise TypeError(f"cannot send {type(msg).__name__}")
+    wire = next((w for w in _BY_CLASS.get(type(msg), ()) if w.matches(msg)), None)
+    if wire is None:
+        raise TypeError(f"cannot send {type(msg).__name__}")
+    values = dict(wire.filler)
+    for ours, conv in wire.carried:
+        if conv is None:
+            values[ours] = getattr(msg, ours)
+        else:
+            values.update(zip(conv.theirs, conv.write(getattr(msg, ours))))
+    return wire.pymavlink_class(**values)
 
 
 # -- codec ------------------------------------------------------------------------------------
@@ -238,6 +260,40 @@ class Received:
     src_system: int
     src_component: int
     msg: Message
+
+
+def heartbeat_of(mav_type: int) -> Heartbeat:
+    """Our own HEARTBEAT: ``mav_type`` (companion or GCS), not an autopilot, active."""
+    return Heartbeat(type=mav_type, autopilot=MavAutopilot.INVALID,
+                     system_status=mavlink2.MAV_STATE_ACTIVE)
+
+
+class Transport(Protocol):
+    """What :class:`~mavlink_bridge.session.Session` and the daemon need of a link: our
+    messages out, the vehicle's in (with a timeout, never None), the link's clock, and our
+    heartbeat. Implemented by :class:`Link` and by the tests' in-memory link, so that the same
+    driver runs on both.
+    """
+
+    #: Frames our messages; ``codec.system`` / ``codec.component`` are who we are on the link.
+    codec: Codec
+
+    def clock(self) -> float:
+        """The link's time in seconds (monotonic, any origin)."""
+        ...
+
+    def send(self, msg: Message) -> None: ...
+
+    def send_all(self, msgs: Iterable[Message]) -> None: ...
+
+    def recv(self, timeout_s: float) -> list[Received]:
+        """What arrives within ``timeout_s``; returns as soon as one batch arrives, ``[]`` when
+        nothing does."""
+        ...
+
+    def heartbeat_if_due(self, period_s: float = 1.0) -> None:
+        """Send our heartbeat if ``period_s`` has passed since the last one."""
+        ...
 
 
 class _Sink:
@@ -425,7 +481,8 @@ class Identity:
 
 
 class Link:
-    """A MAVLink 2 connection: ``send`` our messages, ``recv`` them with a timeout.
+    """A MAVLink 2 connection (a :class:`Transport`): ``send`` our messages, ``recv`` them with
+    a timeout.
 
     The transport comes from pymavlink (``mavudp``, ``mavtcp``, ``mavserial``) and is used for
     bytes only; framing, ids and signing are this link's :class:`Codec`. Use as a context
@@ -490,13 +547,12 @@ class Link:
         except OSError as exc:
             raise LinkError(f"{self.endpoint}: send failed: {exc}") from exc
 
-    def send_all(self, msgs: list[Message]) -> None:
+    def send_all(self, msgs: Iterable[Message]) -> None:
         for m in msgs:
             self.send(m)
 
     def heartbeat(self) -> None:
-        self.send(Heartbeat(type=self.identity.mav_type, autopilot=MavAutopilot.INVALID,
-                            system_status=_MAV_STATE_ACTIVE))
+        self.send(heartbeat_of(self.identity.mav_type))
         self._last_heartbeat_s = self.clock()
 
     def heartbeat_if_due(self, period_s: float = 1.0) -> None:
@@ -553,14 +609,15 @@ class Vehicle:
     mav_type: int
 
     @property
-    def flavour(self) -> str:
-        return flavour_of(self.autopilot)
+    def flavour(self) -> Flavour:
+        return Flavour.of_autopilot(self.autopilot)
 
-
-def flavour_of(autopilot: int) -> str:
-    """"ardupilot" for MAV_AUTOPILOT_ARDUPILOTMEGA, "px4" for the rest (PX4 and generic
-    autopilots keep no home slot in the mission)."""
-    return "ardupilot" if autopilot == MavAutopilot.ARDUPILOTMEGA else "px4"
+    @property
+    def drops_unrequested_items(self) -> bool:
+        """PX4 drops a mission item it did not ask for, so sending ahead is safe there
+        (``UploadTransfer.send_ahead``); other vehicles (generic ones with PX4's layout,
+        MAVSDK's mission server) are not assumed to."""
+        return self.autopilot == MavAutopilot.PX4
 
 
 def wait_for_autopilot(link: Link, *, timeout_s: float = 10.0, system: int | None = None,

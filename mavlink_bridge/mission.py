@@ -25,10 +25,11 @@ from typing import Any
 import numpy as np
 
 from planner.checks import one_of
+from planner.geodesy import enu_to_wgs84
 
 from .errors import MissionBuildError
-from .geodesy import deg_to_e7, enu_to_wgs84
-from .protocol import Cmd, Frame, MissionItem, MissionType
+from .protocol import Cmd, Flavour, Frame, MissionItem, MissionType
+from .units import amsl_m, deg_to_e7
 
 __all__ = [
     "ALTITUDE_MODES",
@@ -49,7 +50,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-FLAVOURS = ("ardupilot", "px4")
+FLAVOURS = tuple(f.value for f in Flavour)  # ("ardupilot", "px4"), the CLI's choices
 ALTITUDE_MODES = ("relative", "amsl")
 FINAL_ACTIONS = ("none", "land", "rtl")
 #: MISSION_COUNT.count is a uint16.
@@ -58,8 +59,8 @@ MAX_ITEMS = 65535
 _NAN = float("nan")
 
 
-def _check_flavour(flavour: str) -> str:
-    return one_of(flavour, FLAVOURS, "flavour", "autopilot flavour", MissionBuildError)
+def _check_flavour(flavour: Flavour | str) -> Flavour:
+    return Flavour(one_of(flavour, FLAVOURS, "flavour", "autopilot flavour", MissionBuildError))
 
 
 def _nonneg(value: Any, what: str) -> float:
@@ -88,7 +89,7 @@ class MissionOptions:
     final : "none", "land" (NAV_LAND at the target) or "rtl".
     """
 
-    flavour: str = "ardupilot"
+    flavour: Flavour | str = Flavour.ARDUPILOT
     altitude: str = "relative"
     takeoff: bool = True
     acceptance_radius_m: float = 2.0
@@ -97,7 +98,7 @@ class MissionOptions:
     final: str = "none"
 
     def __post_init__(self) -> None:
-        _check_flavour(self.flavour)
+        object.__setattr__(self, "flavour", _check_flavour(self.flavour))
         one_of(self.altitude, ALTITUDE_MODES, "altitude", "mode", MissionBuildError)
         one_of(self.final, FINAL_ACTIONS, "final", "action", MissionBuildError)
         object.__setattr__(self, "acceptance_radius_m",
@@ -145,7 +146,7 @@ class ItemBuilder:
     def _z(self, up: float) -> float:
         if self.options.altitude == "relative":
             return float(up) - self.home_up_m
-        return float(self.origin.alt_m) + float(up)
+        return amsl_m(up, self.origin)
 
     def _lla(self, points_enu: Any) -> np.ndarray:
         w = np.array(points_enu, dtype=float, ndmin=2)
@@ -221,7 +222,7 @@ def to_mission_items(plan: Any, *, origin: Any = None,
         raise MissionBuildError(f"plan: waypoints must be finite (N, 3) metres, got {w.shape}")
     build = ItemBuilder(o, opts)
     items: list[MissionItem] = []
-    if opts.flavour == "ardupilot":
+    if opts.flavour.home_at_seq0:
         items.append(build.home())
     first_real = len(items)
     if opts.takeoff:
@@ -235,9 +236,10 @@ def to_mission_items(plan: Any, *, origin: Any = None,
     return finish_items(items, current=first_real)
 
 
-def waypoint_items(items: Sequence[MissionItem], *, flavour: str) -> list[MissionItem]:
+def waypoint_items(items: Sequence[MissionItem], *, flavour: Flavour | str
+                   ) -> list[MissionItem]:
     """The NAV_WAYPOINT items after the home slot (ArduPilot), in order: one per planned waypoint."""
-    start = 1 if _check_flavour(flavour) == "ardupilot" else 0
+    start = 1 if _check_flavour(flavour).home_at_seq0 else 0
     return [it for it in items[start:] if it.command == Cmd.NAV_WAYPOINT]
 
 

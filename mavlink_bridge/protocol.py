@@ -4,6 +4,12 @@ Nothing here imports pymavlink. The state machines (:mod:`mavlink_bridge.transfe
 mission builders speak these types; :mod:`mavlink_bridge.link` is the one place that turns them
 into pymavlink messages and bytes and back.
 
+This is the one module of the bridge that defines protocol constants. The enums carry the
+values and the names of MAVLink's ``common.xml`` (``MissionType.FENCE`` is
+``MAV_MISSION_TYPE_FENCE``; the tests check every member against pymavlink's dialect), and what
+is derived from them (mission-type names, the global frames) is derived here, once. The mock
+autopilot, which must not import the bridge, takes the same names from the dialect itself.
+
 Floating-point fields that MAVLink carries as ``float`` (``param1..4``, ``z``) are stored rounded to
 float32, so an item equals the copy of itself that comes back from a vehicle.
 
@@ -17,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
-from enum import IntEnum
+from enum import Enum, IntEnum
 from typing import Any
 
 import numpy as np
@@ -27,11 +33,13 @@ from .errors import BridgeInputError
 __all__ = [
     "GLOBAL_FRAMES",
     "LOCATION_COMMANDS",
+    "MISSION_TYPE_NAMES",
     "RELATIVE_FRAMES",
     "Cmd",
     "CommandAck",
     "CommandLong",
     "ExtendedSysState",
+    "Flavour",
     "Frame",
     "GlobalPositionInt",
     "GpsRawInt",
@@ -61,15 +69,32 @@ __all__ = [
     "Unknown",
     "int_frame",
     "mav_result_name",
+    "mission_type_name",
     "result_name",
 ]
 
 
 class MissionType(IntEnum):
+    """MAV_MISSION_TYPE: each type is stored separately on the vehicle; ALL is for clear only."""
+
     MISSION = 0
     FENCE = 1
     RALLY = 2
     ALL = 255
+
+    @property
+    def label(self) -> str:
+        """What messages call it: "mission", "fence", "rally", "all mission types"."""
+        return "all mission types" if self is MissionType.ALL else self.name.lower()
+
+
+#: mission_type -> its name in messages ("fence" for 1).
+MISSION_TYPE_NAMES: dict[int, str] = {int(t): t.label for t in MissionType}
+
+
+def mission_type_name(mission_type: int) -> str:
+    """``fence`` for 1; ``type 7`` for a number MAVLink does not define."""
+    return MISSION_TYPE_NAMES.get(int(mission_type), f"type {mission_type}")
 
 
 class MissionState(IntEnum):
@@ -135,6 +160,8 @@ def result_name(code: int) -> str:
 
 
 class Frame(IntEnum):
+    """MAV_FRAME (the ones missions use)."""
+
     GLOBAL = 0
     LOCAL_NED = 1
     MISSION = 2
@@ -147,16 +174,20 @@ class Frame(IntEnum):
 
 
 #: Frames whose x/y are latitude/longitude in degE7 (in MISSION_ITEM_INT).
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+GLOBAL_FRAMES = frozenset({Frame.GLOBAL, Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_INT,
+                           Frame.GLOBAL_RELATIVE_ALT_INT, Frame.GLOBAL_TERRAIN_ALT,
+                           Frame.GLOBAL_TERRAIN_ALT_INT})
 #: Frames whose z is above home (or terrain), not above mean sea level.
-RELATIVE_FRAMES = frozenset({3, 6, 10, 11})
+RELATIVE_FRAMES = frozenset({Frame.GLOBAL_RELATIVE_ALT, Frame.GLOBAL_RELATIVE_ALT_INT,
+                             Frame.GLOBAL_TERRAIN_ALT, Frame.GLOBAL_TERRAIN_ALT_INT})
 
-_INT_OF = {0: 5, 3: 6, 10: 11}
+_INT_OF = {Frame.GLOBAL: Frame.GLOBAL_INT, Frame.GLOBAL_RELATIVE_ALT: Frame.GLOBAL_RELATIVE_ALT_INT,
+           Frame.GLOBAL_TERRAIN_ALT: Frame.GLOBAL_TERRAIN_ALT_INT}
 
 
 def int_frame(frame: int) -> int:
     """The ``_INT`` twin of a global frame (ArduPilot answers 3 for 6, 0 for 5); others as given."""
-    return _INT_OF.get(int(frame), int(frame))
+    return int(_INT_OF.get(int(frame), frame))
 
 
 class Cmd(IntEnum):
@@ -210,6 +241,8 @@ def mav_result_name(code: int) -> str:
 
 
 class MavType(IntEnum):
+    """MAV_TYPE (of a HEARTBEAT)."""
+
     GENERIC = 0
     FIXED_WING = 1
     QUADROTOR = 2
@@ -218,10 +251,57 @@ class MavType(IntEnum):
 
 
 class MavAutopilot(IntEnum):
+    """MAV_AUTOPILOT (of a HEARTBEAT); INVALID: not an autopilot (a GCS, a companion)."""
+
     GENERIC = 0
     ARDUPILOTMEGA = 3
     INVALID = 8
     PX4 = 12
+
+
+class Flavour(str, Enum):
+    """The autopilot family whose mission conventions apply (MAVLINK.md).
+
+    A str enum, so that the strings of the CLI (``--flavour px4``) and of state files are
+    flavours as they are: ``Flavour("px4") is Flavour.PX4`` and ``Flavour.PX4 == "px4"``. The
+    conventions are properties, so that code asks ``flavour.home_at_seq0`` rather than testing
+    names.
+
+    >>> Flavour.of_autopilot(MavAutopilot.ARDUPILOTMEGA), f"{Flavour.PX4}"
+    (<Flavour.ARDUPILOT: 'ardupilot'>, 'px4')
+    >>> Flavour("ardupilot").home_at_seq0, Flavour.PX4.atomic_upload
+    (True, True)
+    """
+
+    ARDUPILOT = "ardupilot"
+    PX4 = "px4"
+
+    # Printed, formatted and hashed as the plain string (Python 3.11 prints "Flavour.PX4").
+    __str__ = str.__str__
+    __format__ = str.__format__
+    __hash__ = str.__hash__
+
+    @classmethod
+    def of_autopilot(cls, autopilot: int) -> Flavour:
+        """ARDUPILOT for MAV_AUTOPILOT_ARDUPILOTMEGA, PX4 for the rest (PX4 and generic
+        autopilots keep no home slot in the mission)."""
+        return cls.ARDUPILOT if autopilot == MavAutopilot.ARDUPILOTMEGA else cls.PX4
+
+    @property
+    def home_at_seq0(self) -> bool:
+        """Seq 0 of the mission is the home slot, which the vehicle overwrites (ArduPilot)."""
+        return self is Flavour.ARDUPILOT
+
+    @property
+    def atomic_upload(self) -> bool:
+        """A new mission replaces the old one only once its upload completes (PX4)."""
+        return self is Flavour.PX4
+
+    @property
+    def answers_any_request(self) -> bool:
+        """Any item may be requested at any time, so a failed download can be resumed where it
+        stopped (ArduPilot; PX4 wants seq 0 first)."""
+        return self is Flavour.ARDUPILOT
 
 
 def _f32(value: Any, what: str) -> float:

@@ -22,11 +22,11 @@ from typing import Any
 import numpy as np
 
 from planner.errors import VerificationError
+from planner.geodesy import wgs84_to_enu
 from planner.verify import check_segments
 
 from .errors import BridgeInputError, UploadError
 from .files import MissionFile
-from .geodesy import wgs84_to_enu
 from .mission import FenceOptions, MissionOptions, fence_items, to_mission_items
 from .protocol import GLOBAL_FRAMES, RELATIVE_FRAMES, Cmd, MissionItem
 from .session import Session, UploadReport

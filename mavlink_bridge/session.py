@@ -1,5 +1,6 @@
-"""The thin driver between a :class:`~mavlink_bridge.link.Link` and the transfer state machines,
-and the verified upload built on it.
+"""The thin driver between a link (any :class:`~mavlink_bridge.link.Transport`: the real
+:class:`~mavlink_bridge.link.Link`, or the tests' in-memory one) and the transfer state
+machines, and the verified upload built on it.
 
 ``Session.upload_verified`` is the operation users rely on: upload, then download the mission back
 and compare it item by item (:mod:`mavlink_bridge.verify`). It ends verified or raises
@@ -13,17 +14,28 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 from .command import CommandTransfer
 from .errors import TransferCancelled, TransferError, TransferTimeout, UploadError, VerifyMismatch
-from .link import Link, Received, Vehicle
-from .protocol import MavAutopilot, MissionItem, MissionResult, MissionType, StatusText, Timesync
-from .transfer import MISSION_TYPE_NAMES, MissionTransfer, RttEstimator, TransferConfig
+from .link import Received, Transport, Vehicle
+from .protocol import (
+    Flavour,
+    MissionItem,
+    MissionResult,
+    MissionType,
+    StatusText,
+    Timesync,
+    mission_type_name,
+)
+from .transfer import MissionTransfer, RttEstimator, Transfer, TransferConfig
 from .verify import mission_differences
 
 __all__ = ["InterruptedUpload", "Session", "UploadReport", "damage_note"]
 
 log = logging.getLogger(__name__)
+
+_T = TypeVar("_T", bound=Transfer)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,7 +50,7 @@ class UploadReport:
     final_ack_lost: bool = False
 
 
-def damage_note(flavour: str, *, stage: str) -> tuple[str, bool]:
+def damage_note(flavour: Flavour | str, *, stage: str) -> tuple[str, bool]:
     """The sentence on the vehicle's previous mission after a failure at ``stage``, and whether
     that mission may be damaged.
 
@@ -46,16 +58,17 @@ def damage_note(flavour: str, *, stage: str) -> tuple[str, bool]:
     unclear and could not be checked), "verify-download" (the upload was accepted, the check
     failed), "verify" (the mission read back differs).
     """
+    flavour = Flavour(flavour)
     if stage == "verify-download":
         return ("the vehicle accepted the new mission, but it could not be read back to check "
                 "it: do not fly it unchecked"), True
     if stage == "verify":
         return ("the vehicle now holds a mission that differs from the one sent: do not fly it; "
                 "upload again or clear it"), True
-    if flavour == "px4" and stage == "upload":
+    if flavour.atomic_upload and stage == "upload":
         return ("the vehicle keeps its previous mission (PX4 replaces it only when an upload "
                 "completes)"), False
-    if flavour == "px4":
+    if flavour.atomic_upload:
         return ("the vehicle holds either its previous mission or the new one, unverified"), True
     return ("the vehicle's previous mission may be damaged (ArduPilot replaces it item by item "
             "during an upload): upload again or clear it"), True
@@ -77,7 +90,8 @@ class Session:
 
     Parameters
     ----------
-    link : an open :class:`Link` (a companion's sysid already set to the vehicle's).
+    link : an open :class:`~mavlink_bridge.link.Transport` (a companion's sysid already set to
+        the vehicle's).
     vehicle : the autopilot, from :func:`~mavlink_bridge.link.wait_for_autopilot`.
     config : the transfers' timing (:class:`~mavlink_bridge.transfer.TransferConfig`).
     on_progress : called with (operation, mission_type, done, total).
@@ -85,7 +99,7 @@ class Session:
         a command runs (a daemon keeps following the telemetry during an upload).
     """
 
-    def __init__(self, link: Link, vehicle: Vehicle, *, config: TransferConfig | None = None,
+    def __init__(self, link: Transport, vehicle: Vehicle, *, config: TransferConfig | None = None,
                  on_progress: Callable[[str, int, int, int], None] | None = None,
                  on_message: Callable[[Received], None] | None = None) -> None:
         self.link = link
@@ -112,10 +126,10 @@ class Session:
                 "own_component": self.link.codec.component, "on_progress": cb}
 
     def _upload_kw(self, mission_type: int) -> dict:
-        # PX4 drops items it did not ask for, so sending ahead is safe there (see
-        # MissionTransfer.send_ahead); other vehicles are not assumed to.
+        # Sending ahead only where the vehicle is known to drop items it did not ask for (see
+        # UploadTransfer).
         return {**self._kw("upload", mission_type),
-                "send_ahead": self.vehicle.autopilot == MavAutopilot.PX4}
+                "send_ahead": self.vehicle.drops_unrequested_items}
 
     def probe_rtt(self, *, probes: int = 5) -> int:
         """Measure the round trip with TIMESYNC before the first transfer.
@@ -150,8 +164,7 @@ class Session:
                   probes, self.rtt.min_s)
         return answers
 
-    def run(self, transfer: MissionTransfer | CommandTransfer
-            ) -> MissionTransfer | CommandTransfer:
+    def run(self, transfer: _T) -> _T:
         """Drive ``transfer`` (or a command) to its end; raise its error if it failed."""
         link, clock = self.link, self.clock
         if self.rtt.samples == 0 and self.config.adaptive and self._probe_rounds < 2:
@@ -205,7 +218,7 @@ class Session:
             except TransferError as exc:
                 if attempt < attempts and _retriable(exc):
                     log.warning("%s; trying again (%d of %d)", exc, attempt + 1, attempts)
-                    if self.vehicle.autopilot == MavAutopilot.ARDUPILOTMEGA:
+                    if self.vehicle.flavour.answers_any_request:
                         resume = t.partial or resume
                     continue
                 raise
@@ -217,7 +230,7 @@ class Session:
 
     def set_current(self, seq: int, *, count: int | None = None) -> None:
         """Make mission item ``seq`` current (ArduPilot takes 0, home, as the first real item)."""
-        expect = 1 if (seq == 0 and self.vehicle.flavour == "ardupilot") else seq
+        expect = 1 if (seq == 0 and self.vehicle.flavour.home_at_seq0) else seq
         self.run(MissionTransfer.set_current(seq, count=count, expect_seq=expect,
                                              **self._kw("set_current", 0)))
 
@@ -235,7 +248,8 @@ class Session:
     # -- verified upload ------------------------------------------------------------------
 
     def upload_verified(self, items: Sequence[MissionItem], *, mission_type: int | None = None,
-                        flavour: str | None = None, attempts: int = 3) -> UploadReport:
+                        flavour: Flavour | str | None = None, attempts: int = 3
+                        ) -> UploadReport:
         """Upload ``items``, download them back and compare; see the module docstring.
 
         Raises UploadError (its ``__cause__`` the transfer error or VerifyMismatch).
@@ -243,7 +257,7 @@ class Session:
         items = list(items)
         mt = items[0].mission_type if items and mission_type is None else int(
             mission_type or MissionType.MISSION)
-        flavour = flavour or self.vehicle.flavour
+        flavour = Flavour(flavour or self.vehicle.flavour)
         stage = ["upload"]
         try:
             return self._upload_verified(items, mt, flavour, attempts, stage)
@@ -253,10 +267,10 @@ class Session:
             note, _ = damage_note(flavour, stage=stage[0])
             raise InterruptedUpload(note) from exc
 
-    def _upload_verified(self, items: list[MissionItem], mt: int, flavour: str,
+    def _upload_verified(self, items: list[MissionItem], mt: int, flavour: Flavour,
                          attempts: int, stage: list[str]) -> UploadReport:
         attempts = max(1, int(attempts))
-        what = f"{MISSION_TYPE_NAMES.get(mt, mt)} upload of {len(items)} items"
+        what = f"{mission_type_name(mt)} upload of {len(items)} items"
         start = self.clock()
         retries_before = self.retries_total
         earlier: list[str] = []

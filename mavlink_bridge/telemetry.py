@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from .geodesy import wgs84_to_enu
+from planner.geodesy import wgs84_to_enu
+
 from .modes import mode_name
 from .protocol import (
     ExtendedSysState,

@@ -1,17 +1,30 @@
-"""The mission-transfer client as a state machine with no socket.
+"""The mission-transfer client as state machines with no socket.
 
-One :class:`MissionTransfer` runs one operation (upload, download, clear, set current) for one
-mission type against one vehicle. It is driven from outside::
+Each operation is its own class, with its own fields and its own transition table:
+
+- :class:`UploadTransfer`: MISSION_COUNT, then each item the vehicle asks for, until its ACK;
+- :class:`DownloadTransfer`: MISSION_REQUEST_LIST, then MISSION_REQUEST_INT item by item, and
+  our ACK;
+- :class:`ClearTransfer`: MISSION_CLEAR_ALL, until the ACK;
+- :class:`SetCurrentTransfer`: MAV_CMD_DO_SET_MISSION_CURRENT (and the deprecated
+  MISSION_SET_CURRENT), until COMMAND_ACK or a MISSION_CURRENT that shows the item.
+
+They share :class:`MissionTransfer`, their base: the driving interface, the addressing, the
+outcome, and the step machinery (a transmission, its timeout from the link's
+:class:`RttEstimator`, at most ``TransferConfig.max_retries`` retransmissions, giving up).
+Build them with :meth:`MissionTransfer.upload`, :meth:`~MissionTransfer.download`,
+:meth:`~MissionTransfer.clear` or :meth:`~MissionTransfer.set_current`, and drive them from
+outside::
 
     out = t.start(now_s)              # messages to send
     out = t.receive(msg, now_s=now)   # for every message from the vehicle
     out = t.poll(now_s)               # whenever now_s reaches t.deadline_s
     t.done, t.error, t.items          # the outcome
 
-Every (state, event) pair that does something is listed in :data:`TRANSITIONS`; any other pair
-is ignored (unrelated or late messages are normal on a shared link). The protocol follows
-MAVLINK.md: COUNT is resent until the first request; an item asked again is sent again; every
-step has a timeout and at most ``max_retries`` retries; ArduPilot's mid-transfer
+Every (state, event) pair that does something is listed in the class's ``TRANSITIONS``; any
+other pair is ignored (unrelated or late messages are normal on a shared link). The protocol
+follows MAVLINK.md: COUNT is resent until the first request; an item asked again is sent again;
+every step has a timeout and at most ``max_retries`` retries; ArduPilot's mid-transfer
 INVALID_SEQUENCE ACK is not fatal; a request beyond count, an early ACK or an error ACK end the
 upload with an error naming the step and the result code.
 
@@ -40,9 +53,11 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
+from typing import ClassVar, Protocol
 
 from .errors import (
     BridgeInputError,
+    LocalProtocolError,
     RemoteProtocolError,
     TransferCancelled,
     TransferError,
@@ -66,23 +81,27 @@ from .protocol import (
     MissionResult,
     MissionSetCurrent,
     MissionType,
+    mav_result_name,
+    mission_type_name,
     result_name,
 )
 
 __all__ = [
-    "MISSION_TYPE_NAMES",
-    "TRANSITIONS",
+    "OPERATIONS",
     "Cancel",
+    "ClearTransfer",
+    "DownloadTransfer",
     "MissionTransfer",
     "RttEstimator",
+    "SetCurrentTransfer",
     "State",
     "Timeout",
+    "Transfer",
     "TransferConfig",
+    "UploadTransfer",
 ]
 
 log = logging.getLogger(__name__)
-
-MISSION_TYPE_NAMES = {0: "mission", 1: "fence", 2: "rally", 255: "all mission types"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -212,49 +231,59 @@ class Cancel:
     """Event: the caller cancels (made by :meth:`MissionTransfer.cancel`)."""
 
 
-_ACTIVE = (State.UPLOAD_COUNT, State.UPLOAD_ITEMS, State.DOWNLOAD_LIST, State.DOWNLOAD_ITEMS,
-           State.CLEAR, State.SET_CURRENT)
+Transitions = dict[tuple[State, type], str]
 
-#: (state, event type) -> name of the MissionTransfer method that handles it. Nothing else
-#: changes the state, except ``start`` (IDLE -> the operation's first state).
-TRANSITIONS: dict[tuple[State, type], str] = {
-    (State.UPLOAD_COUNT, MissionRequest): "_upload_request",
-    (State.UPLOAD_ITEMS, MissionRequest): "_upload_request",
-    (State.UPLOAD_COUNT, MissionAck): "_upload_ack",
-    (State.UPLOAD_ITEMS, MissionAck): "_upload_ack",
-    (State.UPLOAD_COUNT, Timeout): "_upload_count_timeout",
-    (State.UPLOAD_ITEMS, Timeout): "_upload_item_timeout",
-    (State.DOWNLOAD_LIST, MissionCount): "_download_count",
-    (State.DOWNLOAD_ITEMS, MissionCount): "_download_count_again",
-    (State.DOWNLOAD_ITEMS, MissionItemInt): "_download_item",
-    (State.DOWNLOAD_LIST, MissionAck): "_download_ack",
-    (State.DOWNLOAD_ITEMS, MissionAck): "_download_ack",
-    (State.DOWNLOAD_LIST, Timeout): "_download_list_timeout",
-    (State.DOWNLOAD_ITEMS, Timeout): "_download_item_timeout",
-    (State.CLEAR, MissionAck): "_clear_ack",
-    (State.CLEAR, Timeout): "_clear_timeout",
-    (State.SET_CURRENT, MissionCurrent): "_set_current_report",
-    (State.SET_CURRENT, CommandAck): "_set_current_ack",
-    (State.SET_CURRENT, Timeout): "_set_current_timeout",
-    **{(s, Cancel): "_cancel" for s in _ACTIVE},
-}
+
+def _cancellable(table: Transitions) -> Transitions:
+    """``table``, and Cancel handled by ``_cancel`` in every state it names."""
+    return {**table, **{(state, Cancel): "_cancel" for state, _ in table}}
+
+
+class Transfer(Protocol):
+    """What :meth:`Session.run <mavlink_bridge.session.Session.run>` drives: a transfer here, or a
+    :class:`~mavlink_bridge.command.CommandTransfer`."""
+
+    deadline_s: float
+    retries_total: int
+
+    @property
+    def done(self) -> bool: ...
+
+    @property
+    def error(self) -> TransferError | None: ...
+
+    def start(self, now_s: float) -> list[Message]: ...
+
+    def receive(self, msg: Message, *, now_s: float) -> list[Message]: ...
+
+    def poll(self, now_s: float) -> list[Message]: ...
+
+    def cancel(self, now_s: float) -> list[Message]: ...
 
 
 class MissionTransfer:
-    """One mission operation against one vehicle; see the module docstring.
+    """One mission operation against one vehicle: the base of the four operations (see the
+    module docstring), which set the class attributes below and handle their events.
 
-    Build it with :meth:`upload`, :meth:`download`, :meth:`clear` or :meth:`set_current`.
     ``own_system``/``own_component``: when given, messages addressed to someone else are ignored.
+    ``on_progress(done, total)``: called as items go or come.
     """
 
-    def __init__(self, operation: str, *, target_system: int, target_component: int,
+    #: The operation's name in errors: "upload", "download", "clear" or "set_current".
+    operation: ClassVar[str]
+    #: (state, event type) -> name of the method that handles it. Nothing else changes the
+    #: state, except :meth:`start` (IDLE -> ``FIRST``).
+    TRANSITIONS: ClassVar[Transitions]
+    FIRST: ClassVar[State]
+    #: The vehicle drives the exchange and re-asks on its own timer (an upload): see
+    #: :class:`RttEstimator` and ``TransferConfig.min_step_s``.
+    VEHICLE_DRIVEN: ClassVar[bool] = False
+
+    def __init__(self, *, target_system: int, target_component: int,
                  mission_type: int = MissionType.MISSION,
-                 items: Sequence[MissionItem] = (), seq: int | None = None,
                  config: TransferConfig | None = None, rtt: RttEstimator | None = None,
                  own_system: int | None = None, own_component: int | None = None,
-                 on_progress: Callable[[int, int], None] | None = None,
-                 send_ahead: bool = False) -> None:
-        self.operation = operation
+                 on_progress: Callable[[int, int], None] | None = None) -> None:
         self.target_system = int(target_system)
         self.target_component = int(target_component)
         self.mission_type = int(mission_type)
@@ -263,107 +292,53 @@ class MissionTransfer:
         self.own_system = own_system
         self.own_component = own_component
         self.on_progress = on_progress
-        #: On an upload timeout, send the next item along with the repeated one. Only for
-        #: vehicles that drop an item they did not ask for (PX4 does): then a lost request
-        #: costs one timeout, not the vehicle's own 250 ms re-request. A vehicle that stores
-        #: whatever arrives (MAVSDK's mission server) must not get it.
-        self.send_ahead = bool(send_ahead)
         self.state = State.IDLE
         self.error: TransferError | None = None
         self.deadline_s = math.inf
         self.retries_total = 0
-        #: True when every item was sent and requested but the vehicle's final ACK never came
-        #: (or came only as an error after a retransmission of the last item): the mission may
-        #: well be complete on the vehicle, and only a download can tell.
+        #: True when every item of an upload was sent and requested but the vehicle's final
+        #: ACK never came (or came only as an error after a retransmission of the last item):
+        #: the mission may well be complete on the vehicle, and only a download can tell.
         self.final_ack_uncertain = False
-        self._items = list(items)
-        self._seq = seq
+        # The step in progress: the message we wait on an answer to.
         self._retries = 0
         self._sent_at_s: float | None = None
         self._step_started_s = 0.0
-        self._sent_count = 0  # transmissions of the message we now wait on
-        # upload
-        self._sent: set[int] = set()
-        self._requested: set[int] = set()
-        self._highest_requested = -1
-        self._last_sent = -1
-        self._last_resent = False
-        # download
-        self._count: int | None = None
-        self._received: list[MissionItem] = []
-        self._expect_seq: int | None = None
-        self._resume: tuple[int, list[MissionItem]] | None = None
+        self._sent_count = 0  # its transmissions
 
     # -- construction ---------------------------------------------------------------------
 
-    @classmethod
-    def upload(cls, items: Sequence[MissionItem], *, target_system: int, target_component: int,
-               mission_type: int | None = None, **kw) -> MissionTransfer:
+    @staticmethod
+    def upload(items: Sequence[MissionItem], *, target_system: int, target_component: int,
+               mission_type: int | None = None, **kw) -> UploadTransfer:
         """Upload ``items`` (seq = index, one mission type). Empty ``items`` clears by COUNT 0."""
-        items = list(items)
-        mt = items[0].mission_type if (items and mission_type is None) else (
-            MissionType.MISSION if mission_type is None else int(mission_type))
-        name = MISSION_TYPE_NAMES.get(mt, str(mt))
-        for k, it in enumerate(items):
-            if not isinstance(it, MissionItem):
-                raise BridgeInputError(f"upload: item {k} is not a MissionItem: {it!r}")
-            if it.seq != k:
-                raise BridgeInputError(f"upload: item {k} has seq {it.seq}; seq must equal the "
-                                       "index")
-            if it.mission_type != mt:
-                raise BridgeInputError(f"upload: item {k} has mission_type {it.mission_type}, "
-                                       f"not {mt} ({name}) like the others")
-        if mt == MissionType.ALL:
-            raise BridgeInputError("upload: mission_type 255 (all) is only for clear")
-        if len(items) > 65535:
-            raise BridgeInputError(f"upload: {len(items)} items exceed MISSION_COUNT's limit")
-        return cls("upload", target_system=target_system, target_component=target_component,
-                   mission_type=mt, items=items, **kw)
+        return UploadTransfer(items, target_system=target_system,
+                              target_component=target_component, mission_type=mission_type,
+                              **kw)
 
-    @classmethod
-    def download(cls, *, target_system: int, target_component: int,
+    @staticmethod
+    def download(*, target_system: int, target_component: int,
                  mission_type: int = MissionType.MISSION,
                  resume: tuple[int, Sequence[MissionItem]] | None = None,
-                 **kw) -> MissionTransfer:
-        """Download a mission type.
+                 **kw) -> DownloadTransfer:
+        """Download a mission type; see :class:`DownloadTransfer` for ``resume``."""
+        return DownloadTransfer(target_system=target_system, target_component=target_component,
+                                mission_type=mission_type, resume=resume, **kw)
 
-        ``resume=(count, items)``: the first items of a download that failed; if the vehicle
-        announces the same count, ask from ``len(items)`` on. Only for vehicles that answer
-        any request by seq at any time (ArduPilot does; PX4 wants seq 0 first).
-        """
-        if int(mission_type) == MissionType.ALL:
-            raise BridgeInputError("download: mission_type 255 (all) is only for clear")
-        t = cls("download", target_system=target_system, target_component=target_component,
-                mission_type=mission_type, **kw)
-        if resume is not None:
-            t._resume = (int(resume[0]), list(resume[1]))
-        return t
+    @staticmethod
+    def clear(*, target_system: int, target_component: int,
+              mission_type: int = MissionType.MISSION, **kw) -> ClearTransfer:
+        return ClearTransfer(target_system=target_system, target_component=target_component,
+                             mission_type=mission_type, **kw)
 
-    @classmethod
-    def clear(cls, *, target_system: int, target_component: int,
-              mission_type: int = MissionType.MISSION, **kw) -> MissionTransfer:
-        return cls("clear", target_system=target_system, target_component=target_component,
-                   mission_type=mission_type, **kw)
-
-    @classmethod
-    def set_current(cls, seq: int, *, target_system: int, target_component: int,
+    @staticmethod
+    def set_current(seq: int, *, target_system: int, target_component: int,
                     count: int | None = None, expect_seq: int | None = None,
-                    **kw) -> MissionTransfer:
-        """Make ``seq`` the current mission item.
-
-        Each attempt sends MAV_CMD_DO_SET_MISSION_CURRENT and the deprecated
-        MISSION_SET_CURRENT (vehicles act on one or the other; both are idempotent). It is done
-        on COMMAND_ACK ACCEPTED or on a MISSION_CURRENT reporting ``expect_seq`` (default
-        ``seq``; ArduPilot reports 1 when asked for 0, the home slot).
-        """
-        if isinstance(seq, bool) or not isinstance(seq, int) or seq < 0 \
-                or (count is not None and seq >= count):
-            bound = "" if count is None else f" of a {count}-item mission"
-            raise BridgeInputError(f"set current: invalid index {seq!r}{bound}")
-        t = cls("set_current", target_system=target_system,
-                target_component=target_component, seq=seq, **kw)
-        t._expect_seq = seq if expect_seq is None else int(expect_seq)
-        return t
+                    **kw) -> SetCurrentTransfer:
+        """Make ``seq`` the current mission item; see :class:`SetCurrentTransfer`."""
+        return SetCurrentTransfer(seq, target_system=target_system,
+                                  target_component=target_component, count=count,
+                                  expect_seq=expect_seq, **kw)
 
     # -- outcome --------------------------------------------------------------------------
 
@@ -376,46 +351,27 @@ class MissionTransfer:
         return self.state is State.DONE
 
     @property
-    def partial(self) -> tuple[int, list[MissionItem]] | None:
-        """(count, the items received so far) of a download, once the count is known."""
-        if self.operation != "download" or self._count is None:
-            return None
-        return self._count, list(self._received)
+    def items(self) -> list[MissionItem]:
+        """The items sent (upload) or received (download); none for the other operations."""
+        return []
 
     @property
-    def items(self) -> list[MissionItem]:
-        """The downloaded items (download), or the items sent (upload)."""
-        return list(self._received if self.operation == "download" else self._items)
+    def partial(self) -> tuple[int, list[MissionItem]] | None:
+        """(count, the items received so far) of a download, once the count is known."""
+        return None
 
     @property
     def what(self) -> str:
-        name = MISSION_TYPE_NAMES.get(self.mission_type, f"type {self.mission_type}")
-        if self.operation == "upload":
-            return f"{name} upload of {len(self._items)} items"
-        if self.operation == "download":
-            n = "" if self._count is None else f" of {self._count} items"
-            return f"{name} download{n}"
-        if self.operation == "clear":
-            return f"clear of {name}"
-        return f"set current item {self._seq}"
+        """The operation in messages: "mission upload of 14 items"."""
+        raise NotImplementedError
 
     # -- driving --------------------------------------------------------------------------
 
     def start(self, now_s: float) -> list[Message]:
         if self.state is not State.IDLE:
-            raise RuntimeError(f"{self.what}: already started")
-        if self.operation == "upload":
-            self.state = State.UPLOAD_COUNT
-            return self._send_first(now_s, self._count_msg())
-        if self.operation == "download":
-            self.state = State.DOWNLOAD_LIST
-            return self._send_first(now_s, self._list_msg())
-        if self.operation == "clear":
-            self.state = State.CLEAR
-            return self._send_first(now_s, self._clear_msg())
-        self.state = State.SET_CURRENT
-        out = self._send_first(now_s, self._set_current_msg())
-        return [*out, self._set_current_legacy_msg()]
+            raise LocalProtocolError(f"{self.what}: already started (state: {self.state.value})")
+        self.state = self.FIRST
+        return self._begin(now_s)
 
     def receive(self, msg: Message, *, now_s: float) -> list[Message]:
         """Handle one message from the vehicle; return the messages to send."""
@@ -438,10 +394,20 @@ class MissionTransfer:
             return []
         return self._dispatch(Cancel(), now_s)
 
-    # -- internals ------------------------------------------------------------------------
+    # -- what each operation provides -----------------------------------------------------
+
+    def _begin(self, now_s: float) -> list[Message]:
+        """The first transmission, in state ``FIRST``."""
+        raise NotImplementedError
+
+    def _step(self) -> str:
+        """Where the operation is, in errors: "count", "item 6", "final ack", "list"."""
+        raise NotImplementedError
+
+    # -- the shared machinery -------------------------------------------------------------
 
     def _dispatch(self, event: object, now_s: float) -> list[Message]:
-        handler = TRANSITIONS.get((self.state, type(event)))
+        handler = self.TRANSITIONS.get((self.state, type(event)))
         if handler is None:
             log.debug("%s: ignoring %s in state %s", self.what, type(event).__name__,
                       self.state.name)
@@ -461,13 +427,9 @@ class MissionTransfer:
             return False
         return True
 
-    def _vehicle_driven(self) -> bool:
-        # In an upload the vehicle asks, and re-asks on its own timer (see RttEstimator).
-        return self.operation == "upload"
-
     def _arm_timer(self, now_s: float) -> None:
         self.deadline_s = now_s + self.rtt.timeout_s(self._retries,
-                                                     vehicle_driven=self._vehicle_driven())
+                                                     vehicle_driven=self.VEHICLE_DRIVEN)
 
     def _send_first(self, now_s: float, msg: Message) -> list[Message]:
         """Send the first transmission of a new step."""
@@ -486,7 +448,7 @@ class MissionTransfer:
         TransferRejected with that code, not a timeout.
         """
         if self._retries >= self.config.max_retries:
-            give_up_s = self._step_started_s + (self.config.min_step_s if self._vehicle_driven()
+            give_up_s = self._step_started_s + (self.config.min_step_s if self.VEHICLE_DRIVEN
                                                 else self.config.min_step_ours_s)
             if now_s < give_up_s and why == "timeout":
                 self.deadline_s = give_up_s  # no more copies; wait for the vehicle's own retry
@@ -505,7 +467,7 @@ class MissionTransfer:
     def _measured(self, now_s: float) -> None:
         # Karn: a reply to a retransmitted message could answer any of its copies.
         if self._sent_count == 1 and self._sent_at_s is not None:
-            self.rtt.sample(now_s - self._sent_at_s, clean=not self._vehicle_driven())
+            self.rtt.sample(now_s - self._sent_at_s, clean=not self.VEHICLE_DRIVEN)
 
     def _fail(self, kind: type[TransferError], detail: str, *, step: str,
               result: int | None = None) -> None:
@@ -532,22 +494,73 @@ class MissionTransfer:
         self._fail(TransferCancelled, "cancelled by us", step=self._step())
         return [self._ack(MissionResult.OPERATION_CANCELLED)]
 
+
+# -- upload -----------------------------------------------------------------------------------
+
+class UploadTransfer(MissionTransfer):
+    """Upload ``items`` (seq = index, one mission type); empty ``items`` clears by COUNT 0.
+
+    ``send_ahead``: on a timeout, send the next item along with the repeated one. Only for
+    vehicles that drop an item they did not ask for (PX4 does): then a lost request costs one
+    timeout, not the vehicle's own 250 ms re-request. A vehicle that stores whatever arrives
+    (MAVSDK's mission server) must not get it.
+    """
+
+    operation = "upload"
+    FIRST = State.UPLOAD_COUNT
+    VEHICLE_DRIVEN = True
+    TRANSITIONS = _cancellable({
+        (State.UPLOAD_COUNT, MissionRequest): "_on_request",
+        (State.UPLOAD_ITEMS, MissionRequest): "_on_request",
+        (State.UPLOAD_COUNT, MissionAck): "_on_ack",
+        (State.UPLOAD_ITEMS, MissionAck): "_on_ack",
+        (State.UPLOAD_COUNT, Timeout): "_on_count_timeout",
+        (State.UPLOAD_ITEMS, Timeout): "_on_item_timeout",
+    })
+
+    def __init__(self, items: Sequence[MissionItem], *, mission_type: int | None = None,
+                 send_ahead: bool = False, **kw) -> None:
+        items = list(items)
+        mt = items[0].mission_type if (items and mission_type is None) else (
+            MissionType.MISSION if mission_type is None else int(mission_type))
+        for k, it in enumerate(items):
+            if not isinstance(it, MissionItem):
+                raise BridgeInputError(f"upload: item {k} is not a MissionItem: {it!r}")
+            if it.seq != k:
+                raise BridgeInputError(f"upload: item {k} has seq {it.seq}; seq must equal the "
+                                       "index")
+            if it.mission_type != mt:
+                raise BridgeInputError(f"upload: item {k} has mission_type {it.mission_type}, "
+                                       f"not {mt} ({mission_type_name(mt)}) like the others")
+        if mt == MissionType.ALL:
+            raise BridgeInputError("upload: mission_type 255 (all) is only for clear")
+        if len(items) > 65535:
+            raise BridgeInputError(f"upload: {len(items)} items exceed MISSION_COUNT's limit")
+        super().__init__(mission_type=mt, **kw)
+        self.send_ahead = bool(send_ahead)
+        self._items = items
+        self._sent: set[int] = set()    # seqs sent at least once
+        self._highest_requested = -1    # the vehicle holds every item before this one
+        self._last_sent = -1            # the item the current step waits on
+        self._last_resent = False       # ... and it went out again on a timeout
+
+    @property
+    def items(self) -> list[MissionItem]:
+        return list(self._items)
+
+    @property
+    def what(self) -> str:
+        return f"{mission_type_name(self.mission_type)} upload of {len(self._items)} items"
+
+    def _begin(self, now_s: float) -> list[Message]:
+        return self._send_first(now_s, self._count_msg())
+
     def _step(self) -> str:
         if self.state is State.UPLOAD_COUNT:
             return "count"
-        if self.state is State.UPLOAD_ITEMS:
-            if len(self._sent) == len(self._items):
-                return "final ack"
-            return f"item {self._last_sent}"
-        if self.state is State.DOWNLOAD_LIST:
-            return "list"
-        if self.state is State.DOWNLOAD_ITEMS:
-            return f"item {len(self._received)}"
-        if self.state is State.CLEAR:
-            return "clear"
-        return "set current"
-
-    # upload ------------------------------------------------------------------------------
+        if len(self._sent) == len(self._items):
+            return "final ack"
+        return f"item {self._last_sent}"
 
     def _count_msg(self) -> MissionCount:
         return MissionCount(target_system=self.target_system,
@@ -559,7 +572,7 @@ class MissionTransfer:
         return MissionItemInt(target_system=self.target_system,
                               target_component=self.target_component, item=self._items[seq])
 
-    def _upload_request(self, req: MissionRequest, now_s: float) -> list[Message]:
+    def _on_request(self, req: MissionRequest, now_s: float) -> list[Message]:
         n, seq = len(self._items), req.seq
         if seq >= n:
             self._fail(RemoteProtocolError,
@@ -567,25 +580,21 @@ class MissionTransfer:
                        step=f"item {seq}")
             return []
         self.state = State.UPLOAD_ITEMS
+        self._last_sent = seq
+        self._last_resent = False
         if seq > self._highest_requested:
             # Progress: the vehicle has everything before seq.
             if seq == self._highest_requested + 1:
                 self._measured(now_s)
             self._highest_requested = seq
-            self._requested.add(seq)
             self._progress(seq, n)
-            self._last_sent = seq
-            self._last_resent = False
             return self._send_first(now_s, self._item_msg(seq))
         # Asked again (our item was lost), or asked for an earlier one: send it again, as a
         # retry of this step.
-        self._requested.add(seq)
-        self._last_sent = seq
-        self._last_resent = False
         return self._retry(now_s, lambda: self._item_msg(seq), f"item {seq}",
                            f"the vehicle asked for seq {seq} again")
 
-    def _upload_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+    def _on_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
         n = len(self._items)
         step = self._step()
         if ack.type == MissionResult.ACCEPTED:
@@ -607,7 +616,7 @@ class MissionTransfer:
                 log.debug("%s: INVALID_SEQUENCE to a repeat of %d: sending %d", self.what, k,
                           k + 1)
                 self._sent_count = 2  # no RTT sample from this exchange
-                return self._upload_request(MissionRequest(
+                return self._on_request(MissionRequest(
                     target_system=0, target_component=0, seq=k + 1,
                     mission_type=self.mission_type), now_s)
             log.debug("%s: vehicle answered INVALID_SEQUENCE at %s (not fatal)", self.what, step)
@@ -628,10 +637,10 @@ class MissionTransfer:
                    result=ack.type)
         return []
 
-    def _upload_count_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+    def _on_count_timeout(self, event: Timeout, now_s: float) -> list[Message]:
         return self._retry(now_s, self._count_msg, "count", "timeout")
 
-    def _upload_item_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+    def _on_item_timeout(self, event: Timeout, now_s: float) -> list[Message]:
         step = self._step()
         k = self._last_sent
         out = self._retry(now_s, lambda: self._item_msg(k), step, "timeout")
@@ -643,14 +652,73 @@ class MissionTransfer:
                 out.append(self._item_msg(k + 1))
         return out
 
-    # download ----------------------------------------------------------------------------
+
+# -- download ---------------------------------------------------------------------------------
+
+class DownloadTransfer(MissionTransfer):
+    """Download a mission type.
+
+    ``resume=(count, items)``: the first items of a download that failed; if the vehicle
+    announces the same count, ask from ``len(items)`` on. Only for vehicles that answer any
+    request by seq at any time (``Flavour.answers_any_request``: ArduPilot does; PX4 wants
+    seq 0 first).
+    """
+
+    operation = "download"
+    FIRST = State.DOWNLOAD_LIST
+    TRANSITIONS = _cancellable({
+        (State.DOWNLOAD_LIST, MissionCount): "_on_count",
+        (State.DOWNLOAD_ITEMS, MissionCount): "_on_count_again",
+        (State.DOWNLOAD_ITEMS, MissionItemInt): "_on_item",
+        (State.DOWNLOAD_LIST, MissionAck): "_on_ack",
+        (State.DOWNLOAD_ITEMS, MissionAck): "_on_ack",
+        (State.DOWNLOAD_LIST, Timeout): "_on_list_timeout",
+        (State.DOWNLOAD_ITEMS, Timeout): "_on_item_timeout",
+    })
+
+    def __init__(self, *, mission_type: int = MissionType.MISSION,
+                 resume: tuple[int, Sequence[MissionItem]] | None = None, **kw) -> None:
+        if int(mission_type) == MissionType.ALL:
+            raise BridgeInputError("download: mission_type 255 (all) is only for clear")
+        super().__init__(mission_type=mission_type, **kw)
+        self._count: int | None = None
+        self._received: list[MissionItem] = []
+        self._resume = None if resume is None else (int(resume[0]), list(resume[1]))
+
+    @property
+    def items(self) -> list[MissionItem]:
+        return list(self._received)
+
+    @property
+    def partial(self) -> tuple[int, list[MissionItem]] | None:
+        if self._count is None:
+            return None
+        return self._count, list(self._received)
+
+    @property
+    def what(self) -> str:
+        n = "" if self._count is None else f" of {self._count} items"
+        return f"{mission_type_name(self.mission_type)} download{n}"
+
+    def _begin(self, now_s: float) -> list[Message]:
+        return self._send_first(now_s, self._list_msg())
+
+    def _step(self) -> str:
+        if self.state is State.DOWNLOAD_LIST:
+            return "list"
+        return f"item {len(self._received)}"
+
+    def _list_msg(self) -> MissionRequestList:
+        return MissionRequestList(target_system=self.target_system,
+                                  target_component=self.target_component,
+                                  mission_type=self.mission_type)
 
     def _request_msg(self, seq: int) -> MissionRequest:
         return MissionRequest(target_system=self.target_system,
                               target_component=self.target_component, seq=seq,
                               mission_type=self.mission_type)
 
-    def _download_count(self, msg: MissionCount, now_s: float) -> list[Message]:
+    def _on_count(self, msg: MissionCount, now_s: float) -> list[Message]:
         self._measured(now_s)
         self._count = int(msg.count)
         if self._resume is not None and self._resume[0] == self._count:
@@ -663,30 +731,28 @@ class MissionTransfer:
         self.state = State.DOWNLOAD_ITEMS
         return self._send_first(now_s, self._request_msg(len(self._received)))
 
-    def _download_count_again(self, msg: MissionCount, now_s: float) -> list[Message]:
+    def _on_count_again(self, msg: MissionCount, now_s: float) -> list[Message]:
         if msg.count != self._count:
             self._fail(RemoteProtocolError, f"the vehicle announced {msg.count} items after "
                        f"announcing {self._count}", step=self._step())
             return [self._ack(MissionResult.ERROR)]
         return []  # a duplicate of the first COUNT
 
-    def _download_item(self, msg: MissionItemInt, now_s: float) -> list[Message]:
-        item = msg.item
-        expected = len(self._received)
-        assert self._count is not None
-        if item.seq != expected:
+    def _on_item(self, msg: MissionItemInt, now_s: float) -> list[Message]:
+        item, expected, count = msg.item, len(self._received), self._count
+        if item.seq != expected or count is None:
             # A duplicate or a late answer to an earlier request: drop it; the timer re-asks.
             log.debug("%s: dropping item %d while waiting for %d", self.what, item.seq, expected)
             return []
         self._measured(now_s)
         self._received.append(item)
-        self._progress(len(self._received), self._count)
-        if len(self._received) == self._count:
+        self._progress(len(self._received), count)
+        if len(self._received) == count:
             self._finish()
             return [self._ack(MissionResult.ACCEPTED)]
         return self._send_first(now_s, self._request_msg(expected + 1))
 
-    def _download_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+    def _on_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
         # An ACK carries no sequence number, so one that arrives during a download may answer
         # something else: a late copy of an item of the upload before it, say. An error is
         # therefore answered by asking again, as a retry; a vehicle that means it says it
@@ -705,26 +771,42 @@ class MissionTransfer:
         return self._retry(now_s, make, step, f"vehicle answered {result_name(ack.type)}",
                            result=ack.type)
 
-    def _list_msg(self) -> MissionRequestList:
-        return MissionRequestList(target_system=self.target_system,
-                                  target_component=self.target_component,
-                                  mission_type=self.mission_type)
-
-    def _download_list_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+    def _on_list_timeout(self, event: Timeout, now_s: float) -> list[Message]:
         return self._retry(now_s, self._list_msg, "list", "timeout")
 
-    def _download_item_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+    def _on_item_timeout(self, event: Timeout, now_s: float) -> list[Message]:
         k = len(self._received)
         return self._retry(now_s, lambda: self._request_msg(k), self._step(), "timeout")
 
-    # clear -------------------------------------------------------------------------------
+
+# -- clear ------------------------------------------------------------------------------------
+
+class ClearTransfer(MissionTransfer):
+    """MISSION_CLEAR_ALL of a mission type (255: all of them), until the vehicle's ACK."""
+
+    operation = "clear"
+    FIRST = State.CLEAR
+    TRANSITIONS = _cancellable({
+        (State.CLEAR, MissionAck): "_on_ack",
+        (State.CLEAR, Timeout): "_on_timeout",
+    })
+
+    @property
+    def what(self) -> str:
+        return f"clear of {mission_type_name(self.mission_type)}"
+
+    def _begin(self, now_s: float) -> list[Message]:
+        return self._send_first(now_s, self._clear_msg())
+
+    def _step(self) -> str:
+        return "clear"
 
     def _clear_msg(self) -> MissionClearAll:
         return MissionClearAll(target_system=self.target_system,
                                target_component=self.target_component,
                                mission_type=self.mission_type)
 
-    def _clear_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
+    def _on_ack(self, ack: MissionAck, now_s: float) -> list[Message]:
         if ack.type == MissionResult.ACCEPTED:
             self._finish()
         elif ack.type == MissionResult.OPERATION_CANCELLED:
@@ -735,28 +817,67 @@ class MissionTransfer:
                        step="clear", result=ack.type)
         return []
 
-    def _clear_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+    def _on_timeout(self, event: Timeout, now_s: float) -> list[Message]:
         return self._retry(now_s, self._clear_msg, "clear", "timeout")
 
-    # set current -------------------------------------------------------------------------
 
-    def _set_current_msg(self) -> CommandLong:
-        p = (float(self._seq or 0), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+# -- set current ------------------------------------------------------------------------------
+
+class SetCurrentTransfer(MissionTransfer):
+    """Make ``seq`` the current mission item.
+
+    Each attempt sends MAV_CMD_DO_SET_MISSION_CURRENT and the deprecated MISSION_SET_CURRENT
+    (vehicles act on one or the other; both are idempotent). It is done on COMMAND_ACK ACCEPTED
+    or on a MISSION_CURRENT reporting ``expect_seq`` (default ``seq``; ArduPilot reports 1 when
+    asked for 0, the home slot). ``count``: the mission's length, to refuse a ``seq`` beyond it.
+    """
+
+    operation = "set_current"
+    FIRST = State.SET_CURRENT
+    TRANSITIONS = _cancellable({
+        (State.SET_CURRENT, MissionCurrent): "_on_report",
+        (State.SET_CURRENT, CommandAck): "_on_command_ack",
+        (State.SET_CURRENT, Timeout): "_on_timeout",
+    })
+
+    def __init__(self, seq: int, *, count: int | None = None, expect_seq: int | None = None,
+                 **kw) -> None:
+        if isinstance(seq, bool) or not isinstance(seq, int) or seq < 0 \
+                or (count is not None and seq >= count):
+            bound = "" if count is None else f" of a {count}-item mission"
+            raise BridgeInputError(f"set current: invalid index {seq!r}{bound}")
+        super().__init__(**kw)
+        self._seq = seq
+        self._expect_seq = seq if expect_seq is None else int(expect_seq)
+
+    @property
+    def what(self) -> str:
+        return f"set current item {self._seq}"
+
+    def _begin(self, now_s: float) -> list[Message]:
+        return [*self._send_first(now_s, self._command_msg()), self._legacy_msg()]
+
+    def _step(self) -> str:
+        return "set current"
+
+    def _command_msg(self) -> CommandLong:
+        # COMMAND_LONG retransmissions carry an increasing confirmation number.
+        p = (float(self._seq), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         return CommandLong(target_system=self.target_system,
                            target_component=self.target_component,
                            command=Cmd.DO_SET_MISSION_CURRENT,
                            confirmation=min(max(self._sent_count - 1, 0), 255), params=p)
 
-    def _set_current_legacy_msg(self) -> MissionSetCurrent:
+    def _legacy_msg(self) -> MissionSetCurrent:
         return MissionSetCurrent(target_system=self.target_system,
-                                 target_component=self.target_component, seq=self._seq or 0)
+                                 target_component=self.target_component, seq=self._seq)
 
-    def _set_current_report(self, msg: MissionCurrent, now_s: float) -> list[Message]:
+    def _on_report(self, msg: MissionCurrent, now_s: float) -> list[Message]:
         if msg.seq == self._expect_seq:
             self._finish()
         return []  # an older report, still showing the previous item
 
-    def _set_current_ack(self, ack: CommandAck, now_s: float) -> list[Message]:
+    def _on_command_ack(self, ack: CommandAck, now_s: float) -> list[Message]:
         if ack.command != Cmd.DO_SET_MISSION_CURRENT:
             return []
         if ack.result == MavResult.ACCEPTED:
@@ -764,15 +885,15 @@ class MissionTransfer:
         elif ack.result in (MavResult.IN_PROGRESS, MavResult.UNSUPPORTED):
             pass  # UNSUPPORTED: the vehicle may still act on MISSION_SET_CURRENT
         else:
-            try:
-                name = f"MAV_RESULT_{MavResult(ack.result).name}"
-            except ValueError:
-                name = f"MAV_RESULT {ack.result}"
-            self._fail(TransferRejected, f"vehicle answered {name}", step="set current",
-                       result=ack.result)
+            self._fail(TransferRejected, f"vehicle answered {mav_result_name(ack.result)}",
+                       step="set current", result=ack.result)
         return []
 
-    def _set_current_timeout(self, event: Timeout, now_s: float) -> list[Message]:
-        # COMMAND_LONG retransmissions carry an increasing confirmation number.
-        out = self._retry(now_s, self._set_current_msg, "set current", "timeout")
-        return [*out, self._set_current_legacy_msg()] if out else out
+    def _on_timeout(self, event: Timeout, now_s: float) -> list[Message]:
+        out = self._retry(now_s, self._command_msg, "set current", "timeout")
+        return [*out, self._legacy_msg()] if out else out
+
+
+#: The four operations, each with its own TRANSITIONS.
+OPERATIONS: tuple[type[MissionTransfer], ...] = (UploadTransfer, DownloadTransfer,
+                                                 ClearTransfer, SetCurrentTransfer)

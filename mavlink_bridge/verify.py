@@ -7,8 +7,9 @@ What a faithful vehicle may change, and what is therefore not a difference:
 - the ``_INT`` frames come back as their plain numbers (6 as 3, 5 as 0, 11 as 10);
 - commands without a position (RTL, DO_CHANGE_SPEED) keep no frame;
 - ``z`` within ``z_tolerance_m`` (ArduPilot stores altitudes in whole centimetres);
-- with ``flavour="ardupilot"``, the params ArduPilot does not store for a command (it keeps only
-  NAV_WAYPOINT's hold time on Copter, for instance) come back as 0.
+- with ``flavour="ardupilot"`` (a :class:`~mavlink_bridge.protocol.Flavour`), the params
+  ArduPilot does not store for a command (it keeps only NAV_WAYPOINT's hold time on Copter,
+  for instance) come back as 0.
 
 Everything else must be equal: count, order, command, autocontinue, mission_type, x and y to the
 degE7 unit, and the params (float32; NaN equals NaN).
@@ -26,7 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from .protocol import LOCATION_COMMANDS, Cmd, MissionItem, MissionType, int_frame
+from .protocol import LOCATION_COMMANDS, Cmd, Flavour, MissionItem, MissionType, int_frame
 
 __all__ = ["ARDUPILOT_STORED_PARAMS", "mission_differences"]
 
@@ -53,17 +54,20 @@ def _same_float(a: float, b: float, tol: float) -> bool:
 
 
 def mission_differences(sent: Sequence[MissionItem], received: Sequence[MissionItem], *,
-                        flavour: str, z_tolerance_m: float = 0.0101,
+                        flavour: Flavour | str, z_tolerance_m: float = 0.0101,
                         limit: int = 20) -> list[str]:
     """Lines describing how ``received`` differs from ``sent``; empty when they agree.
 
     Parameters
     ----------
     sent, received : the items in seq order.
-    flavour : "ardupilot" or "px4" (which vehicle rules apply, see the module docstring).
+    flavour : ``Flavour.ARDUPILOT`` or ``PX4``, or its name (which vehicle rules apply, see the
+        module docstring).
     z_tolerance_m : allowed altitude difference in metres.
     limit : stop after this many differences.
     """
+    flavour = Flavour(flavour)
+    trims_params = flavour is Flavour.ARDUPILOT  # it keeps ARDUPILOT_STORED_PARAMS only
     out: list[str] = []
     if len(sent) != len(received):
         out.append(f"count: sent {len(sent)} items, the vehicle has {len(received)}")
@@ -76,7 +80,7 @@ def mission_differences(sent: Sequence[MissionItem], received: Sequence[MissionI
         if a.mission_type != b.mission_type:
             out.append(f"seq {k}: mission_type {a.mission_type} != {b.mission_type}")
             continue
-        if flavour == "ardupilot" and k == 0 and a.mission_type == MissionType.MISSION:
+        if flavour.home_at_seq0 and k == 0 and a.mission_type == MissionType.MISSION:
             continue  # home slot
         if a.command != b.command:
             out.append(f"seq {k}: command {a.command} != {b.command}")
@@ -94,7 +98,7 @@ def mission_differences(sent: Sequence[MissionItem], received: Sequence[MissionI
         if not _same_float(a.z, b.z, z_tolerance_m if located else 0.0):
             diffs.append(f"z {a.z!r} != {b.z!r}")
         stored = (ARDUPILOT_STORED_PARAMS.get(a.command, frozenset({1, 2, 3, 4}))
-                  if flavour == "ardupilot" else frozenset({1, 2, 3, 4}))
+                  if trims_params else frozenset({1, 2, 3, 4}))
         for n, (pa, pb) in enumerate(zip(a.params, b.params), start=1):
             if n in stored and not _same_float(pa, pb, 1e-6 * max(1.0, abs(pa))):
                 diffs.append(f"param{n} {pa!r} != {pb!r}")

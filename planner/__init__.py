@@ -19,10 +19,11 @@ from .errors import (
     VerificationError,
 )
 from .free import free_point
+from .geojson import geojson_document, path_from_geojson, scenario_from_geojson
 from .io import check_output_path, load_plan, load_scenario, save_plan, save_scenario
 from .progress import Progress
 from .result import Plan, path_length
-from .scenario import Obstacle, Origin, Scenario, scenario_from_geojson
+from .scenario import Obstacle, Origin, Scenario
 
 __all__ = [
     "PAPER_ANGLES_DEG",
@@ -42,9 +43,11 @@ __all__ = [
     "VerificationError",
     "check_output_path",
     "free_point",
+    "geojson_document",
     "limits",
     "load_plan",
     "load_scenario",
+    "path_from_geojson",
     "path_length",
     "plan",
     "save_plan",

@@ -35,9 +35,10 @@ from typing import Any
 
 from .checks import describe
 from .errors import OutputFileError, PlanningError, ScenarioError
+from .geojson import scenario_from_geojson
 from .limits import MAX_FILE_BYTES, MAX_JSON_DEPTH
 from .result import Plan
-from .scenario import Scenario, scenario_from_geojson
+from .scenario import Scenario
 
 __all__ = [
     "check_output_path",

@@ -11,6 +11,7 @@ import numpy as np
 
 from .checks import describe
 from .errors import ScenarioError
+from .geodesy import enu_to_wgs84
 from .limits import MAX_WAYPOINTS, points
 from .scenario import Origin
 
@@ -65,12 +66,7 @@ class Plan:
         origin (MAVLink frame 6), not the ellipsoidal height of the tangent plane."""
         if self.origin is None:
             raise ScenarioError("plan: no geographic origin, so no WGS84 waypoints")
-        import pymap3d
-
-        w = self.waypoints
-        lat, lon, _ = pymap3d.enu2geodetic(w[:, 0], w[:, 1], w[:, 2], self.origin.lat_deg,
-                                           self.origin.lon_deg, self.origin.alt_m)
-        return np.column_stack([lat, lon, w[:, 2]])
+        return enu_to_wgs84(self.waypoints, self.origin)
 
     def to_dict(self) -> dict:
         d: dict[str, Any] = {

@@ -18,8 +18,8 @@ Modules, bottom up:
 """
 
 from .autopilot import Autopilot, TrackSample, VehicleConfig
-from .errors import ConfigError, LinkUrlError, SitlMockError
+from .errors import ConfigError, LinkURLError, SitlMockError
 from .mission_server import MissionItem, MissionServer, ServerState
 
-__all__ = ["Autopilot", "ConfigError", "LinkUrlError", "MissionItem", "MissionServer",
+__all__ = ["Autopilot", "ConfigError", "LinkURLError", "MissionItem", "MissionServer",
            "ServerState", "SitlMockError", "TrackSample", "VehicleConfig"]

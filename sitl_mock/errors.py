@@ -4,7 +4,7 @@
 
     SitlMockError             anything the mock could not do; the CLI exits 2 with its message
      +-- ConfigError          a flag or constructor argument is invalid (home, wind, key, flavour)
-     |    +-- LinkUrlError    a --link URL is malformed or cannot be opened
+     |    +-- LinkURLError    a --link URL is malformed or cannot be opened
 
 Protocol faults of the remote side are never raised: the vehicle answers them on the link
 (MISSION_ACK, COMMAND_ACK, STATUSTEXT) as an autopilot would.
@@ -12,7 +12,7 @@ Protocol faults of the remote side are never raised: the vehicle answers them on
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "LinkUrlError", "SitlMockError"]
+__all__ = ["ConfigError", "LinkURLError", "SitlMockError"]
 
 
 class SitlMockError(Exception):
@@ -23,5 +23,5 @@ class ConfigError(SitlMockError, ValueError):
     """A flag or argument is invalid."""
 
 
-class LinkUrlError(ConfigError):
+class LinkURLError(ConfigError):
     """A link URL is malformed or its socket cannot be opened."""

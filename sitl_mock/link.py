@@ -17,7 +17,7 @@ import socket
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .errors import LinkUrlError
+from .errors import LinkURLError
 from .faults import FaultConfig, FaultInjector
 from .mavlink import Codec, Message
 
@@ -42,29 +42,29 @@ class LinkUrl:
     def parse(cls, text: str) -> LinkUrl:
         parts = text.strip().split(":")
         if len(parts) != 3 or parts[0] not in ("udpin", "udpout"):
-            raise LinkUrlError(f"link {text!r}: expected udpin:HOST:PORT or udpout:HOST:PORT")
+            raise LinkURLError(f"link {text!r}: expected udpin:HOST:PORT or udpout:HOST:PORT")
         mode, host, port_text = parts
         try:
             port = int(port_text)
         except ValueError:
-            raise LinkUrlError(f"link {text!r}: port {port_text!r} is not a number") from None
+            raise LinkURLError(f"link {text!r}: port {port_text!r} is not a number") from None
         if not host:
-            raise LinkUrlError(f"link {text!r}: no host")
+            raise LinkURLError(f"link {text!r}: no host")
         if mode == "udpin" and not 0 <= port <= 65535:
-            raise LinkUrlError(f"link {text!r}: port {port} out of range; expected 1 to 65535, "
+            raise LinkURLError(f"link {text!r}: port {port} out of range; expected 1 to 65535, "
                                f"or 0 for any free port")
         if mode == "udpout" and not 1 <= port <= 65535:
-            raise LinkUrlError(f"link {text!r}: port {port} out of range; expected 1 to 65535")
+            raise LinkURLError(f"link {text!r}: port {port} out of range; expected 1 to 65535")
         return cls(mode, host, port)
 
     def address(self) -> tuple[str, int]:
-        """(IPv4 address, port) of the host; :class:`LinkUrlError` if it does not resolve."""
+        """(IPv4 address, port) of the host; :class:`LinkURLError` if it does not resolve."""
         try:
             infos = socket.getaddrinfo(self.host, self.port, socket.AF_INET, socket.SOCK_DGRAM)
         except (OSError, UnicodeError) as exc:
             reason = (exc.strerror if isinstance(exc, OSError) and exc.strerror
                       else "not a valid host name")
-            raise LinkUrlError(f"link {str(self)!r}: host {self.host!r} does not resolve to an "
+            raise LinkURLError(f"link {str(self)!r}: host {self.host!r} does not resolve to an "
                                f"IPv4 address ({reason})") from None
         return infos[0][4][0], self.port
 
@@ -95,7 +95,7 @@ class UdpLink:
                 self.sock.bind(("0.0.0.0", 0))
                 self._add_peer(url.address())
         except OSError as exc:
-            raise LinkUrlError(f"link {url}: {exc.strerror or exc}") from exc
+            raise LinkURLError(f"link {url}: {exc.strerror or exc}") from exc
 
     @property
     def local_port(self) -> int:
@@ -170,7 +170,7 @@ class UdpLink:
 
 
 def check_distinct(urls: Sequence[LinkUrl]) -> None:
-    """:class:`LinkUrlError` if two links would bind, or send to, the same host and port.
+    """:class:`LinkURLError` if two links would bind, or send to, the same host and port.
 
     Two ``udpin`` on one port clash if their addresses are equal or one is ``0.0.0.0`` (each
     would get some of the datagrams); two ``udpout`` to one address would send everything
@@ -180,7 +180,7 @@ def check_distinct(urls: Sequence[LinkUrl]) -> None:
     >>> check_distinct([LinkUrl.parse("udpin:127.0.0.1:14550"), LinkUrl.parse("udpin:0.0.0.0:14550")])
     Traceback (most recent call last):
     ...
-    sitl_mock.errors.LinkUrlError: --link udpin:127.0.0.1:14550 and --link udpin:0.0.0.0:14550 both bind port 14550
+    sitl_mock.errors.LinkURLError: --link udpin:127.0.0.1:14550 and --link udpin:0.0.0.0:14550 both bind port 14550
     """
     resolved: list[tuple[LinkUrl, str]] = []
     for url in urls:
@@ -189,19 +189,19 @@ def check_distinct(urls: Sequence[LinkUrl]) -> None:
             if port != other.port or port == 0:
                 continue
             if url == other:
-                raise LinkUrlError(f"--link {url} given twice")
+                raise LinkURLError(f"--link {url} given twice")
             both = f"--link {other} and --link {url}"
             if url.mode == other.mode == "udpin":
                 if ip == other_ip or _ANY in (ip, other_ip):
-                    raise LinkUrlError(f"{both} both bind port {port}")
+                    raise LinkURLError(f"{both} both bind port {port}")
             elif url.mode == other.mode:
                 if ip == other_ip:
-                    raise LinkUrlError(f"{both} both send to {ip}:{port}")
+                    raise LinkURLError(f"{both} both send to {ip}:{port}")
             else:
                 (listen, listen_ip), (send, send_ip) = sorted(
                     [(url, ip), (other, other_ip)], key=lambda u: u[0].mode)
                 if send_ip == listen_ip or listen_ip == _ANY and _is_local(send_ip):
-                    raise LinkUrlError(f"--link {send} would send to the mock's own --link "
+                    raise LinkURLError(f"--link {send} would send to the mock's own --link "
                                        f"{listen}")
         resolved.append((url, ip))
 

@@ -19,8 +19,8 @@ import numpy as np
 
 import planner
 import planner.generate
-from mavlink_bridge.geodesy import wgs84_to_enu
 from planner import Origin
+from planner.geodesy import wgs84_to_enu
 from sitl_mock.track import read_track
 
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)

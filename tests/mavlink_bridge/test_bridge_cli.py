@@ -20,9 +20,9 @@ from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.mission_raw import MissionRaw
 
 from mavlink_bridge.cli import main
-from mavlink_bridge.geodesy import deg_to_e7
 from mavlink_bridge.link import Codec
 from mavlink_bridge.protocol import Cmd, Heartbeat, MavAutopilot, MavType
+from mavlink_bridge.units import deg_to_e7
 from planner import Origin, Plan, Scenario, save_plan, save_scenario
 
 pytestmark = pytest.mark.network

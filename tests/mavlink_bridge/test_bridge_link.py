@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import socket
 import threading
@@ -16,15 +17,22 @@ from mavlink_bridge.link import (
     Endpoint,
     Identity,
     Link,
-    flavour_of,
     parse_signing_key,
     parse_url,
     wait_for_autopilot,
 )
+from mavlink_bridge import protocol
+from mavlink_bridge.link import _WIRE
 from mavlink_bridge.protocol import (
+    MISSION_TYPE_NAMES,
     CommandAck,
     CommandLong,
+    ExtendedSysState,
+    Flavour,
+    GlobalPositionInt,
+    GpsRawInt,
     Heartbeat,
+    HomePosition,
     MavAutopilot,
     MavType,
     MissionAck,
@@ -33,10 +41,12 @@ from mavlink_bridge.protocol import (
     MissionCurrent,
     MissionItem,
     MissionItemInt,
+    MissionItemReached,
     MissionRequest,
     MissionRequestList,
     MissionSetCurrent,
     StatusText,
+    Timesync,
     Unknown,
 )
 
@@ -59,6 +69,18 @@ MESSAGES = [
                 params=(4.0, 0, 0, 0, 0, 0, 0)),
     CommandAck(command=224, result=0, target_system=245, target_component=191),
     StatusText(severity=6, text="Flight plan received"),
+    Timesync(tc1=0, ts1=123456789),
+    GlobalPositionInt(time_boot_ms=5, lat=473977420, lon=85455940, alt=508000,
+                      relative_alt=20000, vx=-1, vy=2, vz=3, hdg=9000),
+    GpsRawInt(fix_type=3, lat=473977420, lon=85455940, satellites_visible=10),
+    HomePosition(latitude=473977420, longitude=85455940, altitude=488000),
+    ExtendedSysState(landed_state=2, vtol_state=0),
+    MissionItemReached(seq=3),
+    # the legacy float MISSION_ITEM: degrees for a global frame, raw values for the others
+    MissionItemInt(target_system=1, target_component=1, legacy=True,  # 47.5, 8.5: exact floats
+                   item=ITEM.replace(frame=3, x=475000000, y=85000000)),
+    MissionItemInt(target_system=1, target_component=1, legacy=True,
+                   item=ITEM.replace(frame=2, command=20, x=7, y=-3)),
 ]
 
 
@@ -136,9 +158,68 @@ def test_serial_baud_default_comes_from_the_caller():
     assert parse_url("/dev/ttyS1", baud=115200).baud == 115200
 
 
-def test_flavour_of():
-    assert flavour_of(MavAutopilot.ARDUPILOTMEGA) == "ardupilot"
-    assert flavour_of(MavAutopilot.PX4) == "px4"
+def test_flavour_of_autopilot():
+    assert Flavour.of_autopilot(MavAutopilot.ARDUPILOTMEGA) == "ardupilot"
+    assert Flavour.of_autopilot(MavAutopilot.PX4) == "px4"
+    assert Flavour.of_autopilot(MavAutopilot.GENERIC) is Flavour.PX4
+
+
+def test_flavour_is_its_string_where_strings_were_used():
+    # The CLI's and the state files' strings: equal, formatted, hashed and dumped as they are.
+    assert Flavour("px4") is Flavour.PX4 and Flavour(Flavour.PX4) is Flavour.PX4
+    assert f"{Flavour.ARDUPILOT} vehicle" == "ardupilot vehicle" == f"{Flavour.ARDUPILOT!s} vehicle"
+    assert {"ardupilot": 1, "px4": 2}[Flavour.PX4] == 2
+    assert json.dumps({"flavour": Flavour.PX4}) == '{"flavour": "px4"}'
+    assert Flavour.ARDUPILOT.home_at_seq0 and not Flavour.PX4.home_at_seq0
+    assert Flavour.PX4.atomic_upload and not Flavour.ARDUPILOT.atomic_upload
+
+
+# The bridge's protocol vocabulary is plain Python (its state machines need no pymavlink); each
+# of its enums must be MAVLink's, name for name and value for value.
+ENUMS = [(protocol.MissionType, "MAV_MISSION_TYPE", "MAV_MISSION_TYPE_"),
+         (protocol.MissionResult, "MAV_MISSION_RESULT", "MAV_MISSION_"),
+         (protocol.MissionState, "MISSION_STATE", "MISSION_STATE_"),
+         (protocol.LandedState, "MAV_LANDED_STATE", "MAV_LANDED_STATE_"),
+         (protocol.Frame, "MAV_FRAME", "MAV_FRAME_"),
+         (protocol.Cmd, "MAV_CMD", "MAV_CMD_"),
+         (protocol.MavResult, "MAV_RESULT", "MAV_RESULT_"),
+         (protocol.MavType, "MAV_TYPE", "MAV_TYPE_"),
+         (protocol.MavAutopilot, "MAV_AUTOPILOT", "MAV_AUTOPILOT_")]
+
+
+# In MAVLink's common.xml, but newer than the dialect of the pymavlink this project pins.
+NEWER_THAN_THE_DIALECT = {(protocol.MavResult, "CANCELLED")}
+
+
+@pytest.mark.parametrize("enum, mavlink, prefix", ENUMS, ids=lambda e: getattr(e, "__name__", e))
+def test_protocol_enums_are_mavlinks(enum, mavlink, prefix):
+    entries = mavlink2.enums[mavlink]
+    for member in enum:
+        if (enum, member.name) in NEWER_THAN_THE_DIALECT and member.value not in entries:
+            continue
+        assert entries[member.value].name == prefix + member.name, member
+
+
+def test_message_ids_are_mavlinks():
+    for member in protocol.MsgId:
+        assert mavlink2.mavlink_map[member.value].msgname == member.name
+
+
+def test_mission_type_names_are_mavlinks():
+    for value, name in MISSION_TYPE_NAMES.items():
+        entry = mavlink2.enums["MAV_MISSION_TYPE"][value].name
+        assert name.split()[0] == entry.removeprefix("MAV_MISSION_TYPE_").lower()
+
+
+@pytest.mark.parametrize("wire", _WIRE, ids=lambda w: w.name)
+def test_codec_table_names_real_fields(wire):
+    # Every field the table reads or writes is a field of pymavlink's message, and every one
+    # of our message classes it names can go both ways.
+    have = set(wire.pymavlink_class.fieldnames)
+    for ours, conv in wire.carried:
+        assert set((ours,) if conv is None else conv.theirs) <= have, ours
+    assert set(wire.sent) <= have
+    assert all(w.cls is not Unknown for w in _WIRE)
 
 
 def free_udp_port() -> int:

@@ -9,7 +9,6 @@ import pymap3d
 import pytest
 
 from mavlink_bridge.errors import BridgeInputError, MissionBuildError
-from mavlink_bridge.geodesy import deg_to_e7
 from mavlink_bridge.mission import (
     FenceOptions,
     MissionOptions,
@@ -19,6 +18,7 @@ from mavlink_bridge.mission import (
     waypoint_items,
 )
 from mavlink_bridge.protocol import Cmd, Frame, MissionItem, MissionType
+from mavlink_bridge.units import deg_to_e7
 from mavlink_bridge.verify import mission_differences
 from planner import Obstacle, Origin, Plan
 

@@ -11,7 +11,6 @@ import random
 
 import numpy as np
 import pytest
-from bridge_sim import Faults, SimLink, SimNet, vehicle_for
 
 from mavlink_bridge.errors import TransferError, UploadError, VerifyMismatch
 from mavlink_bridge.mission import MissionOptions, fence_items, rally_items, to_mission_items
@@ -21,7 +20,9 @@ from mavlink_bridge.transfer import TransferConfig
 from mavlink_bridge.verify import mission_differences
 from planner import Obstacle, Origin, Plan
 from sitl_mock.mission_server import MissionServer
+from tests.memlink import Faults, SimLink, SimNet, vehicle_of
 
+CLIENT = (245, 191)
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
 HOME = (ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
 
@@ -34,7 +35,8 @@ def random_plan(rng: np.random.Generator, n: int) -> Plan:
 
 def session_for(server, *, faults=None, seed=0, tamper=None, deaf=False, config=None):
     net = SimNet(server, faults=faults or Faults(), seed=seed, tamper=tamper, deaf=deaf)
-    return net, Session(SimLink(net), vehicle_for(server), config=config)
+    return net, Session(SimLink(net, ids=CLIENT, heartbeats=False), vehicle_of(server),
+                        config=config)
 
 
 def stored_matches(server: MissionServer, sent: list[MissionItem], flavour: str,

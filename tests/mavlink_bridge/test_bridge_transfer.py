@@ -11,6 +11,7 @@ import pytest
 
 from mavlink_bridge.errors import (
     BridgeInputError,
+    LocalProtocolError,
     RemoteProtocolError,
     TransferCancelled,
     TransferRejected,
@@ -34,7 +35,7 @@ from mavlink_bridge.protocol import (
     StatusText,
 )
 from mavlink_bridge.transfer import (
-    TRANSITIONS,
+    OPERATIONS,
     Cancel,
     MissionTransfer,
     RttEstimator,
@@ -75,13 +76,27 @@ def sent_seqs(msgs):
     return [m.item.seq for m in msgs if isinstance(m, MissionItemInt)]
 
 
-def test_every_active_state_handles_cancel_and_timeout_and_ended_states_nothing():
-    for s in (State.UPLOAD_COUNT, State.UPLOAD_ITEMS, State.DOWNLOAD_LIST, State.DOWNLOAD_ITEMS,
-              State.CLEAR, State.SET_CURRENT):
-        assert TRANSITIONS[(s, Cancel)] == "_cancel"
-        assert (s, Timeout) in TRANSITIONS
-    assert not [k for k in TRANSITIONS if k[0] in (State.IDLE, State.DONE, State.FAILED)]
-    assert all(hasattr(MissionTransfer, name) for name in TRANSITIONS.values())
+ACTIVE = {"upload": {State.UPLOAD_COUNT, State.UPLOAD_ITEMS},
+          "download": {State.DOWNLOAD_LIST, State.DOWNLOAD_ITEMS},
+          "clear": {State.CLEAR}, "set_current": {State.SET_CURRENT}}
+
+
+@pytest.mark.parametrize("op", OPERATIONS, ids=lambda op: op.operation)
+def test_every_active_state_handles_cancel_and_timeout_and_ended_states_nothing(op):
+    table = op.TRANSITIONS
+    states = {s for s, _ in table}
+    assert states == ACTIVE[op.operation] and op.FIRST in states
+    for s in states:
+        assert table[(s, Cancel)] == "_cancel"
+        assert (s, Timeout) in table
+    assert not states & {State.IDLE, State.DONE, State.FAILED}
+    assert all(callable(getattr(op, name, None)) for name in table.values())
+
+
+def test_a_transfer_started_twice_is_our_protocol_error():
+    t, _ = up(2)
+    with pytest.raises(LocalProtocolError, match="already started"):
+        t.start(0.1)
 
 
 # -- upload -----------------------------------------------------------------------------------

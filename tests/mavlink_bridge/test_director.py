@@ -16,7 +16,6 @@ from mavlink_bridge.director import (
     Upload,
     UploadOutcome,
 )
-from mavlink_bridge.geodesy import enu_to_wgs84
 from mavlink_bridge.modes import set_mode_params
 from mavlink_bridge.protocol import (
     Cmd,
@@ -29,6 +28,7 @@ from mavlink_bridge.protocol import (
 )
 from mavlink_bridge.replan import World
 from planner import Obstacle, Origin, Scenario
+from planner.geodesy import enu_to_wgs84
 
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
 SCENARIO = Scenario(start=[5.0, 5.0, 20.0], target=[200.0, 0.0, 30.0], min_alt=5.0,

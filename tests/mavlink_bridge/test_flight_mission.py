@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from mavlink_bridge.flight_mission import FlightMission, build_initial, build_replan
-from mavlink_bridge.geodesy import wgs84_to_enu
 from mavlink_bridge.mission import ItemBuilder, MissionOptions
 from mavlink_bridge.protocol import Cmd
 from mavlink_bridge.replan import FlightPath
 from planner import Origin
+from planner.geodesy import wgs84_to_enu
 
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
 INITIAL = FlightPath(waypoints=[[0, 0, 0], [0, 0, 20], [30, 10, 20], [80, 40, 35],

@@ -20,7 +20,6 @@ import planner
 import planner.generate
 from mavlink_bridge.director import Director, Exit, FlyConfig, Phase, Upload
 from mavlink_bridge.fly import Console, run_flight
-from mavlink_bridge.geodesy import wgs84_to_enu
 from mavlink_bridge.mission import MissionOptions, to_mission_items
 from mavlink_bridge.modes import set_mode_params
 from mavlink_bridge.obstacle_file import ObstacleFile
@@ -28,6 +27,7 @@ from mavlink_bridge.protocol import Cmd, CommandLong, MavType
 from mavlink_bridge.replan import World
 from mavlink_bridge.session import Session
 from planner import Obstacle, Origin
+from planner.geodesy import wgs84_to_enu
 from planner.scenario import point_prism_distance
 from sitl_mock.autopilot import Autopilot, VehicleConfig
 
@@ -463,7 +463,7 @@ def test_a_restart_on_the_ground_after_a_started_flight_does_not_arm():
 # -- checks before the flight ---------------------------------------------------------------
 
 def test_home_far_from_the_start_is_refused_naming_the_distance():
-    from mavlink_bridge.geodesy import enu_to_wgs84
+    from planner.geodesy import enu_to_wgs84
 
     far = enu_to_wgs84([[120.0, 40.0, 0.0]], ORIGIN)[0]
     ap = Autopilot(VehicleConfig(flavour="px4", home=(far[0], far[1], ORIGIN.alt_m),

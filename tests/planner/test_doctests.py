@@ -8,7 +8,8 @@ import importlib
 import pytest
 
 MODULES = ["planner", "planner.api", "planner.frames", "planner.free", "planner.generate",
-           "planner.io", "planner.limits", "planner.progress", "planner.scenario"]
+           "planner.geodesy", "planner.geojson", "planner.io", "planner.limits",
+           "planner.progress", "planner.scenario"]
 
 
 @pytest.mark.parametrize("name", MODULES)

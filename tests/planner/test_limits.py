@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from planner import Obstacle, Origin, Plan, Scenario, ScenarioError, limits
-from planner.scenario import scenario_from_geojson
+from planner.geojson import scenario_from_geojson
 
 BOX = [[40.0, -10.0], [60.0, -10.0], [60.0, 10.0], [40.0, 10.0]]
 HUGE_INT = 10**400  # too large for a float

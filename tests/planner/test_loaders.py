@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 
 import planner.io
 from planner import Origin, Plan, Scenario, ScenarioError, limits, load_plan, load_scenario
+from planner.geojson import scenario_from_geojson
 from planner.io import read_json
-from planner.scenario import scenario_from_geojson
 
 MISSIONS = sorted((Path(__file__).resolve().parents[2] / "missions").glob("*.json"))
 SETTINGS = settings(max_examples=150, deadline=None,

@@ -10,7 +10,8 @@ import pymap3d
 import pytest
 
 from planner import Obstacle, Origin, Scenario, ScenarioError, load_scenario, save_scenario
-from planner.scenario import point_prism_distance, scenario_from_geojson
+from planner.geojson import scenario_from_geojson
+from planner.scenario import point_prism_distance
 
 BOX = [[40.0, -10.0], [60.0, -10.0], [60.0, 10.0], [40.0, 10.0]]
 
@@ -144,8 +145,10 @@ def test_point_prism_distance_is_the_product_distance():
 def _geojson(origin=(47.397742, 8.545594, 488.0)):
     lat0, lon0, h0 = origin
 
-    def ll(e, n):
-        lat, lon, _ = pymap3d.enu2geodetic(e, n, 0.0, lat0, lon0, h0)
+    def ll(e, n, u=0.0):
+        # the project's convention (planner.geodesy): a point's latitude and longitude are
+        # those of its ENU point, up included
+        lat, lon, _ = pymap3d.enu2geodetic(e, n, u, lat0, lon0, h0)
         return [lon, lat]
 
     ring = [ll(x, y) for x, y in BOX] + [ll(*BOX[0])]
@@ -160,9 +163,9 @@ def _geojson(origin=(47.397742, 8.545594, 488.0)):
             {"type": "Feature", "properties": {"id": "ell", "top": "30.5", "base": 2.0},
              "geometry": {"type": "MultiPolygon", "coordinates": [[ell + [ell[0]]]]}},
             {"type": "Feature", "properties": {"role": "start"},
-             "geometry": {"type": "Point", "coordinates": ll(0.0, 0.0) + [20.0]}},
+             "geometry": {"type": "Point", "coordinates": ll(0.0, 0.0, 20.0) + [20.0]}},
             {"type": "Feature", "properties": {"role": "target"},
-             "geometry": {"type": "Point", "coordinates": ll(100.0, 0.0) + [20.0]}},
+             "geometry": {"type": "Point", "coordinates": ll(100.0, 0.0, 20.0) + [20.0]}},
         ],
     }
 
