@@ -1,12 +1,12 @@
 """Benchmark: replanning in flight, from the trigger to the verified re-upload.
 
 Each flight is what ``blovl fly --arm`` does on a vehicle: the real daemon
-(:func:`mavlink_bridge.cli_fly.fly_prepared`, in this process) flies a scenario on the mock
+(:func:`mavlink_bridge.cli.fly.fly_prepared`, in this process) flies a scenario on the mock
 autopilot (``python -m sitl_mock``, a subprocess on a free loopback port) until it arrives.
 Two triggers make it replan:
 
 - ``obstacle file``: every ``popup_period_s`` a pop-up box appears on the path in force about
-  150 m ahead of the vehicle (:func:`mavlink_bridge.demo.popup_obstacle`), written atomically to
+  150 m ahead of the vehicle (:func:`mavlink_bridge.cli.demo.popup_obstacle`), written atomically to
   the obstacle file with the earlier pop-ups, which stay. The trigger is the file's change (the
   daemon maps its modification time to its own clock); the replans are ``blocked`` (the path
   crosses the new box) or ``obstacles``.
@@ -49,7 +49,7 @@ from planner.geodesy import enu_to_wgs84
 from planner.io import write_json_atomic
 
 from .bench_city import manhattan_path
-from .demo import DEMO_MISSION, free_udp_port, popup_obstacle
+from .cli.demo import DEMO_MISSION, free_udp_port, popup_obstacle
 from .director import Director, Event, Exit, Phase
 from .errors import BridgeError
 from .fly import Console
@@ -187,7 +187,7 @@ def _fly_once(case: _Case, trigger: str, *, work: Path, speedup: float, wind: st
               popup_period_s: float, limit_s: float, seed: int) -> dict:
     """One flight of ``case`` with ``trigger``; its exit, replans (all reasons) and duration."""
     from .cli import build_parser
-    from .cli_fly import Prepared, fly_prepared
+    from .cli.fly import Prepared, fly_prepared
 
     port = free_udp_port()
     lat, lon, alt = case.home_lla

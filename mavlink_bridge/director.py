@@ -53,6 +53,7 @@ import numpy as np
 from planner import NoPathError, PlannerConfig
 from planner.errors import VerificationError
 
+from .compare import mission_differences
 from .errors import MissionBuildError
 from .flight_mission import FlightMission, build_initial, build_replan
 from .mission import FenceOptions, ItemBuilder, MissionOptions, fence_items
@@ -71,7 +72,6 @@ from .replan import (
     path_home,
 )
 from .telemetry import VehicleState
-from .verify import mission_differences
 
 __all__ = [
     "Command",

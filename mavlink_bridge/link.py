@@ -31,8 +31,8 @@ import select
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from functools import cached_property
 from dataclasses import fields as dataclass_fields
+from functools import cached_property
 from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -77,8 +77,8 @@ __all__ = [
     "Received",
     "Transport",
     "Vehicle",
-    "heartbeat_of",
     "from_pymavlink",
+    "heartbeat_of",
     "open_link",
     "parse_signing_key",
     "parse_url",

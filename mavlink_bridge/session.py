@@ -3,7 +3,7 @@
 machines, and the verified upload built on it.
 
 ``Session.upload_verified`` is the operation users rely on: upload, then download the mission back
-and compare it item by item (:mod:`mavlink_bridge.verify`). It ends verified or raises
+and compare it item by item (:mod:`mavlink_bridge.compare`). It ends verified or raises
 :class:`~mavlink_bridge.errors.UploadError`, whose message says whether the vehicle's previous
 mission may be damaged. A transfer that times out (a lossy link) is tried again, up to
 ``attempts`` times; a vehicle that rejects the mission is not asked twice.
@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TypeVar
 
 from .command import CommandTransfer
+from .compare import mission_differences
 from .errors import TransferCancelled, TransferError, TransferTimeout, UploadError, VerifyMismatch
 from .link import Received, Transport, Vehicle
 from .protocol import (
@@ -29,7 +30,6 @@ from .protocol import (
     mission_type_name,
 )
 from .transfer import MissionTransfer, RttEstimator, Transfer, TransferConfig
-from .verify import mission_differences
 
 __all__ = ["InterruptedUpload", "Session", "UploadReport", "damage_note"]
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import planner
-from mavlink_bridge.demo import DEMO_MISSION, popup_obstacle
+from mavlink_bridge.cli.demo import DEMO_MISSION, popup_obstacle
 from planner import Obstacle
 from planner.io import write_json_atomic
 from planner.scenario import point_prism_distance

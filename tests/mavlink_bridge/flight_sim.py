@@ -5,8 +5,8 @@ timing of the mock's main loop. See there for the faults, the blackouts and the 
 
 from __future__ import annotations
 
-from tests.memlink import Faults, SimLink, SimNet, vehicle_of
 from sitl_mock.autopilot import Autopilot
+from tests.memlink import Faults, SimLink, SimNet, vehicle_of
 
 __all__ = ["Faults", "SimLink", "VehicleNet", "vehicle_of"]
 

@@ -362,7 +362,7 @@ def test_ctrl_c_while_planning_ends_with_one_line(tmp_path):
 
 def test_a_ctrl_c_while_the_modules_load_is_one_line(monkeypatch, capsys):
     import mavlink_bridge.cli as cli_module
-    from mavlink_bridge import entry
+    from mavlink_bridge.cli import entry
 
     def interrupted(*_a, **_k):
         raise KeyboardInterrupt

@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-MODULES = ["protocol", "units", "mission", "verify", "transfer", "link", "command", "modes",
+MODULES = ["protocol", "units", "mission", "compare", "transfer", "link", "command", "modes",
            "telemetry", "replan", "flight_mission", "obstacle_file"]
 
 

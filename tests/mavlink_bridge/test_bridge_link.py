@@ -11,8 +11,10 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
+from mavlink_bridge import protocol
 from mavlink_bridge.errors import LinkError, LinkURLError
 from mavlink_bridge.link import (
+    _WIRE,
     Codec,
     Endpoint,
     Identity,
@@ -21,8 +23,6 @@ from mavlink_bridge.link import (
     parse_url,
     wait_for_autopilot,
 )
-from mavlink_bridge import protocol
-from mavlink_bridge.link import _WIRE
 from mavlink_bridge.protocol import (
     MISSION_TYPE_NAMES,
     CommandAck,

@@ -13,13 +13,13 @@ from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.mission_raw import MissionRaw
 from mavsdk.plugins.mission_raw_server import MissionRawServer
 
+from mavlink_bridge.compare import mission_differences
 from mavlink_bridge.files import MissionFile, write_plan
 from mavlink_bridge.link import Identity, open_link, wait_for_autopilot
 from mavlink_bridge.mission import MissionOptions, fence_items, rally_items, to_mission_items
 from mavlink_bridge.protocol import MissionItem
 from mavlink_bridge.session import Session
 from mavlink_bridge.transfer import TransferConfig
-from mavlink_bridge.verify import mission_differences
 from planner import Obstacle, Origin, Plan
 
 pytestmark = pytest.mark.network

@@ -8,6 +8,7 @@ import numpy as np
 import pymap3d
 import pytest
 
+from mavlink_bridge.compare import mission_differences
 from mavlink_bridge.errors import BridgeInputError, MissionBuildError
 from mavlink_bridge.mission import (
     FenceOptions,
@@ -19,7 +20,6 @@ from mavlink_bridge.mission import (
 )
 from mavlink_bridge.protocol import Cmd, Frame, MissionItem, MissionType
 from mavlink_bridge.units import deg_to_e7
-from mavlink_bridge.verify import mission_differences
 from planner import Obstacle, Origin, Plan
 
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)

@@ -12,12 +12,12 @@ import random
 import numpy as np
 import pytest
 
+from mavlink_bridge.compare import mission_differences
 from mavlink_bridge.errors import TransferError, UploadError, VerifyMismatch
 from mavlink_bridge.mission import MissionOptions, fence_items, rally_items, to_mission_items
 from mavlink_bridge.protocol import MissionItem
 from mavlink_bridge.session import Session
 from mavlink_bridge.transfer import TransferConfig
-from mavlink_bridge.verify import mission_differences
 from planner import Obstacle, Origin, Plan
 from sitl_mock.mission_server import MissionServer
 from tests.memlink import Faults, SimLink, SimNet, vehicle_of

@@ -124,7 +124,7 @@ def box(oid, centre, half, top):
 
 def ahead_on_path(d: Director, metres: float) -> np.ndarray:
     """The point of the path in force ``metres`` ahead of the vehicle."""
-    from mavlink_bridge.demo import popup_obstacle
+    from mavlink_bridge.cli.demo import popup_obstacle
 
     ob = popup_obstacle(d.path.waypoints, d.vs.position_enu, ahead_m=metres,
                         clearance=d.world.clearance, target=d.world.target, size_m=2.0)

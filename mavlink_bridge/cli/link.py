@@ -8,8 +8,7 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-from .cli_args import number
-from .link import (
+from ..link import (
     Identity,
     Link,
     Received,
@@ -18,9 +17,10 @@ from .link import (
     parse_signing_key,
     wait_for_autopilot,
 )
-from .mission import FLAVOURS
-from .session import Session
-from .transfer import TransferConfig
+from ..mission import FLAVOURS
+from ..session import Session
+from ..transfer import TransferConfig
+from .args import number
 
 __all__ = ["SIGNING_KEY_ENV", "add_link_args", "connect", "flavour_for", "signing_key"]
 

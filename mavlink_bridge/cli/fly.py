@@ -27,14 +27,14 @@ import numpy as np
 import planner
 from planner import Obstacle, PlannerConfig, ScenarioError
 
-from .cli_args import check_outputs, number
-from .cli_link import add_link_args, connect, flavour_for, signing_key
-from .director import SAFE_ACTIONS, Director, Exit, FlyConfig
-from .errors import BridgeInputError
-from .fly import Console, FlightLog, StateFile, StopFlag, run_flight, scenario_digest
-from .mission import ALTITUDE_MODES, MissionOptions
-from .obstacle_file import ObstacleFile, ObstacleFileError
-from .replan import DEFAULT_MARGIN_M, Extras, World
+from ..director import SAFE_ACTIONS, Director, Exit, FlyConfig
+from ..errors import BridgeInputError
+from ..fly import Console, FlightLog, StateFile, StopFlag, run_flight, scenario_digest
+from ..mission import ALTITUDE_MODES, MissionOptions
+from ..obstacle_file import ObstacleFile, ObstacleFileError
+from ..replan import DEFAULT_MARGIN_M, Extras, World
+from .args import check_outputs, number
+from .link import add_link_args, connect, flavour_for, signing_key
 
 __all__ = ["add_fly_args", "fly_config", "register", "state_dir_default"]
 
@@ -172,7 +172,7 @@ class Prepared:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         if args.plot:
-            from .plot import picture_format
+            from ..plot import picture_format
 
             picture_format(args.plot, "--plot")
         check_outputs([("--plot", args.plot), ("--log", args.log)],
@@ -287,7 +287,7 @@ def fly_prepared(prep: Prepared, *, console: Console | None = None, on_tick=None
     if summary:
         print(f"blovl fly: {summary}")
     if prep.plot_path is not None and (director.paths or director.track):
-        from .plot import plot_flight
+        from ..plot import plot_flight
 
         plot_flight(prep.plot_path, prep.scenario,
                     planned=[p.waypoints for p in director.paths],

@@ -17,11 +17,8 @@ from typing import Any
 import planner
 from planner import PlannerConfig
 
-from .cli_args import check_outputs, number
-from .cli_link import add_link_args, connect, flavour_for
-from .cli_planner import plan_scenario
-from .errors import BridgeInputError, LinkError, TransferRejected
-from .files import (
+from ..errors import BridgeInputError, LinkError, TransferRejected
+from ..files import (
     MissionFile,
     file_digest,
     format_of,
@@ -30,14 +27,17 @@ from .files import (
     write_geojson,
     write_mission_file,
 )
-from .mission import (
+from ..mission import (
     ALTITUDE_MODES,
     FINAL_ACTIONS,
     FLAVOURS,
     MissionOptions,
 )
-from .protocol import MISSION_TYPE_NAMES, MissionResult, MissionType
-from .service import build_bundle, mission_path_enu, upload_parts, verify_against
+from ..protocol import MISSION_TYPE_NAMES, MissionResult, MissionType
+from ..service import build_bundle, mission_path_enu, upload_parts, verify_against
+from .args import check_outputs, number
+from .link import add_link_args, connect, flavour_for
+from .plan import plan_scenario
 
 __all__ = ["register"]
 

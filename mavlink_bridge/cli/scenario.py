@@ -20,7 +20,7 @@ from planner.generate import KINDS, random_scenario
 from planner.io import load_scenario, save_scenario
 from planner.scenario import Origin, Scenario
 
-from .cli_args import number
+from .args import number
 
 __all__ = ["cmd_random", "cmd_show", "register", "summary"]
 
@@ -69,7 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def cmd_random(args: argparse.Namespace) -> int:
-    from .cli_args import check_outputs
+    from .args import check_outputs
 
     check_outputs([("--out", args.out)])
     scenario = random_scenario(args.n, seed=args.seed, kind=args.kind, clearance=args.clearance,

@@ -24,8 +24,8 @@ from planner.errors import (
     ScenarioError,
 )
 
-from . import cli_fly, cli_mission, cli_planner, cli_scenario, cli_sim, demo
-from .errors import BridgeError, BridgeInputError
+from ..errors import BridgeError, BridgeInputError
+from . import demo, fly, mission, plan, scenario, sim
 
 __all__ = ["build_parser", "main"]
 
@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="more log output (-vv for debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (demo, cli_planner, cli_scenario, cli_mission, cli_fly, cli_sim):
+    for module in (demo, plan, scenario, mission, fly, sim):
         module.register(sub)
     return parser
 

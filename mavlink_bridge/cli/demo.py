@@ -29,9 +29,9 @@ from planner.io import write_json_atomic
 from planner.scenario import point_prism_distance
 from sitl_mock.track import read_track
 
-from .cli_args import number
-from .director import Director
-from .errors import BridgeInputError
+from ..director import Director
+from ..errors import BridgeInputError
+from .args import number
 
 __all__ = ["DEMO_MISSION", "popup_obstacle", "register", "track_enu"]
 
@@ -144,10 +144,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .cli import build_parser
-    from .cli_args import check_outputs
-    from .cli_fly import Prepared, fly_prepared
-    from .plot import picture_format
+    from ..plot import picture_format
+    from . import build_parser
+    from .args import check_outputs
+    from .fly import Prepared, fly_prepared
 
     picture_format(args.plot, "--plot")
     check_outputs([("--plot", args.plot), ("--log", args.log)], [args.mission])

@@ -11,8 +11,8 @@ import planner
 from planner import PlannerConfig
 from planner.config import EXTENSION_RULES
 
-from .cli_args import check_outputs, number, number_list
-from .files import file_digest
+from ..files import file_digest
+from .args import check_outputs, number, number_list
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -86,7 +86,7 @@ def plan_scenario(scenario: planner.Scenario, config: PlannerConfig, *,
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from .plot import picture_format
+    from ..plot import picture_format
 
     fmt = picture_format(args.plot, "--plot") if args.plot else None
     check_outputs([("--out", args.out), ("--plot", args.plot)], [args.scenario])
@@ -101,7 +101,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     result = plan_scenario(scenario, PlannerConfig(**kw), progress=True)
     png = None
     if plot is not None:
-        from .plot import render_png
+        from ..plot import render_png
 
         png = render_png(scenario, result, show_planes=args.planes, fmt=fmt)
     # write only once everything is computed, so that a failure leaves no file behind
@@ -139,20 +139,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
         results["table2"] = t2
         print(benchmark.format_table2(t2))
     if args.suite in ("manhattan", "all"):
-        from .bench_city import manhattan_path
+        from ..bench_city import manhattan_path
 
         m = benchmark.city(manhattan_path())
         results["manhattan"] = m
         print(benchmark.format_city(m))
     if args.suite in ("upload", "all"):
-        from .bench_upload import format_upload_table, run_upload_benchmark
+        from ..bench_upload import format_upload_table, run_upload_benchmark
 
         rows = [run_upload_benchmark(n_items=100, loss=loss, repeats=10, flavour=flavour)
                 for flavour in ("ardupilot", "px4") for loss in (0.0, 0.2)]
         results["upload"] = rows
         print(format_upload_table(rows))
     if args.suite in ("replan", "all"):
-        from .bench_replan import flights_for_runs, format_replan_table, run_replan_benchmark
+        from ..bench_replan import flights_for_runs, format_replan_table, run_replan_benchmark
 
         r = run_replan_benchmark(flights=flights_for_runs(args.runs),
                                  progress=lambda line: print(line, file=sys.stderr))
