@@ -8,6 +8,8 @@ this module builds the parser, configures logging and turns errors into one line
 - 2 bad input: a scenario, plan, flag or file that is invalid, or an output that cannot be
   written safely (ScenarioError, OutputFileError, BridgeInputError, usage errors)
 - 3 no path found (NoPathError) or another planning failure
+- 70 a planner bug: the planner produced a path that its own independent verification rejects
+  (VerificationError); nothing is written or sent, and the message asks for a report
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from planner.errors import (
     PlanningError,
     PlanningLimitError,
     ScenarioError,
+    VerificationError,
 )
 
 from ..errors import BridgeError, BridgeInputError
@@ -29,6 +32,12 @@ from . import demo, fly, mission, plan, scenario, sim
 
 __all__ = ["build_parser", "main"]
 
+
+#: A planner bug (sysexits' EX_SOFTWARE): a path the planner made failed its own verification.
+PLANNER_BUG = 70
+
+#: Where a planner bug is reported.
+REPORT_TO = "the blovl maintainers (the project's issue tracker)"
 
 #: The flag that raises each of the planner's caps.
 _LIMIT_FLAGS = {"max_iterations": "--max-iterations N", "max_time_s": "--max-time S"}
@@ -64,6 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     except NoPathError as exc:
         print(f"blovl: no path: {exc}", file=sys.stderr)
         return 3
+    except VerificationError as exc:
+        print(f"blovl: internal error: {exc}; nothing was written or sent. This is a bug in "
+              f"blovl: please report it to {REPORT_TO} with the scenario file and this command "
+              f"line", file=sys.stderr)
+        return PLANNER_BUG
     except PlanningError as exc:
         print(f"blovl: planning failed: {exc}", file=sys.stderr)
         return 3

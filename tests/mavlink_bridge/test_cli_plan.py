@@ -136,3 +136,24 @@ def test_bench_table2_prints_the_paper_and_writes_json(tmp_path, capsys):
     for name in ("blovl2d", "blovl3d"):
         assert row[name]["time_s"]["n"] + len(row[name]["failures"]) == 2
         assert row[name]["time_s"]["median"] > 0
+
+
+def test_a_planner_bug_exits_70_asks_for_a_report_and_writes_nothing(tmp_path, monkeypatch,
+                                                                     capsys):
+    """A path the planner makes that its own verification rejects is a bug, not "no path": its
+    own exit code and a request to report it; no plan file is written."""
+    import planner.api
+
+    def straight_through(scenario, prisms, config, budget):
+        # a broken planner: the straight line, through the box of scenario_file
+        return np.stack([scenario.start, scenario.target]), {"iterations": 1}
+
+    monkeypatch.setitem(planner.api._PLANNERS, "blovl3d", straight_through)
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(scenario_file(tmp_path)), "--out", str(out)]) == 70
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "produced a path that fails verification" in err
+    assert "passes through obstacle" in err
+    assert "bug in blovl: please report it" in err
+    assert not out.exists()
