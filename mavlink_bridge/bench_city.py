@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from planner import ScenarioError
+from .errors import BridgeInputError
 
 _DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / \
     "osm-manhattan-ues" / "scenario.json"
@@ -16,5 +16,5 @@ def manhattan_path() -> Path:
     checkout."""
     p = Path(os.environ.get("BLOVL_MANHATTAN", _DEFAULT))
     if not p.exists():
-        raise ScenarioError(f"Manhattan scenario not found at {p}; set BLOVL_MANHATTAN")
+        raise BridgeInputError(f"Manhattan scenario not found at {p}; set BLOVL_MANHATTAN")
     return p

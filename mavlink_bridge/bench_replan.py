@@ -51,7 +51,7 @@ from planner.io import write_json_atomic
 from .bench_city import manhattan_path
 from .cli.demo import DEMO_MISSION, free_udp_port, popup_obstacle
 from .director import Director, Event, Exit, Phase
-from .errors import BridgeError
+from .errors import BridgeError, BridgeInputError
 from .fly import Console
 
 __all__ = ["SCENARIOS", "TRIGGERS", "flights_for_runs", "format_replan_table",
@@ -293,7 +293,7 @@ def run_replan_benchmark(*, scenarios: Sequence[str] = SCENARIOS,
     for name in scenarios:
         try:
             case = _case(name)
-        except (ScenarioError, OSError) as exc:
+        except (ScenarioError, BridgeInputError, OSError) as exc:
             skipped.append({"scenario": name, "reason": str(exc)})
             continue
         for trigger in triggers:

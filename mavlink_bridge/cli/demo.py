@@ -153,7 +153,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     check_outputs([("--plot", args.plot), ("--log", args.log)], [args.mission])
     scenario = planner.load_scenario(args.mission)
     if scenario.origin is None:
-        raise planner.ScenarioError(f"{args.mission}: the demo needs a scenario with an origin")
+        raise BridgeInputError(f"{args.mission}: the demo needs a scenario with an origin")
     o = scenario.origin
     if args.workdir:
         work = Path(args.workdir)

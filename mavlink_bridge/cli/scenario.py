@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import ScenarioError
+from planner.errors import OutputFileError, ScenarioError
 from planner.generate import KINDS, random_scenario
 from planner.io import load_scenario, save_scenario
 from planner.scenario import Origin, Scenario
@@ -78,7 +78,7 @@ def cmd_random(args: argparse.Namespace) -> int:
     try:
         save_scenario(scenario, out)
     except OSError as exc:
-        raise ScenarioError(f"{out}: cannot write ({exc.strerror or exc})") from None
+        raise OutputFileError(f"{out}: cannot write ({exc.strerror or exc})") from None
     print(f"{out}: {scenario.name}, {len(scenario.obstacles)} obstacles", file=sys.stdout)
     return 0
 

@@ -14,7 +14,7 @@ import json
 
 import numpy as np
 import pytest
-from flight_sim import Faults, SimLink, VehicleNet, vehicle_of
+from tests.mavlink_bridge.flight_sim import Faults, SimLink, VehicleNet, vehicle_of
 
 import planner
 import planner.generate

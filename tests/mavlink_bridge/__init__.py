@@ -1,0 +1,1 @@
+"""Tests of the MAVLink bridge and the ``blovl`` application."""
