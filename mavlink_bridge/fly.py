@@ -217,9 +217,10 @@ def run_flight(director: Director, link: Link, vehicle: Vehicle, session: Sessio
     def drain() -> None:
         while director.events:
             ev = director.events.popleft()
-            console.event(ev)
+            # the log line first: whoever wakes on the console line finds it written
             if flight_log is not None:
                 flight_log.write({"event": ev.kind, "text": ev.text, **ev.data})
+            console.event(ev)
         if director.state_dirty and state is not None:
             director.state_dirty = False
             try:

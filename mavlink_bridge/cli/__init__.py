@@ -1,98 +1,29 @@
-"""The ``blovl`` command line.
+"""The ``blovl`` commands, one module each, and what they share.
 
-Each group of subcommands lives in its own module with a ``register(subparsers)`` function;
-this module builds the parser, configures logging and turns errors into one line and an exit code:
+- :mod:`~mavlink_bridge.cli.entry`: the console script (``blovl``, ``python -m mavlink_bridge``):
+  a Ctrl-C at any moment, even while the modules below load, is one line and exit 130
+- :mod:`~mavlink_bridge.cli.app`: the parser, and errors turned into one line and an exit code
+- :mod:`~mavlink_bridge.cli.args` (numbers, outputs checked before any work) and
+  :mod:`~mavlink_bridge.cli.link` (the connection flags): shared by the commands
+- the commands: :mod:`~mavlink_bridge.cli.plan` (``plan``, ``bench``),
+  :mod:`~mavlink_bridge.cli.scenario` (``scenario``), :mod:`~mavlink_bridge.cli.mission`
+  (``upload``, ``download``, ``export``, ``clear``), :mod:`~mavlink_bridge.cli.fly` (``fly``),
+  :mod:`~mavlink_bridge.cli.sim` (``sim``), :mod:`~mavlink_bridge.cli.demo` (``demo``)
 
-- 0 success
-- 1 a MAVLink operation failed (BridgeError)
-- 2 bad input: a scenario, plan, flag or file that is invalid, or an output that cannot be
-  written safely (ScenarioError, OutputFileError, BridgeInputError, usage errors)
-- 3 no path found (NoPathError) or another planning failure
-- 70 a planner bug: the planner produced a path that its own independent verification rejects
-  (VerificationError); nothing is written or sent, and the message asks for a report
+``main`` and ``build_parser`` are :mod:`~mavlink_bridge.cli.app`'s, loaded when first asked for,
+so that importing the entry point stays light.
 """
 
 from __future__ import annotations
 
-import argparse
-import logging
-import sys
-
-from planner.errors import (
-    NoPathError,
-    OutputFileError,
-    PlanningError,
-    PlanningLimitError,
-    ScenarioError,
-    VerificationError,
-)
-
-from ..errors import BridgeError, BridgeInputError
-from . import demo, fly, mission, plan, scenario, sim
+from typing import Any
 
 __all__ = ["build_parser", "main"]
 
 
-#: A planner bug (sysexits' EX_SOFTWARE): a path the planner made failed its own verification.
-PLANNER_BUG = 70
+def __getattr__(name: str) -> Any:
+    if name in __all__:
+        from . import app
 
-#: Where a planner bug is reported.
-REPORT_TO = "the blovl maintainers (the project's issue tracker)"
-
-#: The flag that raises each of the planner's caps.
-_LIMIT_FLAGS = {"max_iterations": "--max-iterations N", "max_time_s": "--max-time S"}
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="blovl", description="3D mission planner (BLOVL3D) with MAVLink upload and a mock "
-                                  "autopilot.")
-    parser.add_argument("-v", "--verbose", action="count", default=0,
-                        help="more log output (-vv for debug)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in (demo, plan, scenario, mission, fly, sim):
-        module.register(sub)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    level = logging.WARNING - 10 * min(args.verbose, 2)
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.func(args) or 0)
-    except (ScenarioError, OutputFileError) as exc:
-        print(f"blovl: error: {exc}", file=sys.stderr)
-        return 2
-    except PlanningLimitError as exc:
-        flag = _LIMIT_FLAGS.get(getattr(exc, "limit", ""), "")
-        print(f"blovl: no path within the limit: {exc}"
-              + (f" (blovl plan {flag})" if flag else ""), file=sys.stderr)
-        return 3
-    except NoPathError as exc:
-        print(f"blovl: no path: {exc}", file=sys.stderr)
-        return 3
-    except VerificationError as exc:
-        print(f"blovl: internal error: {exc}; nothing was written or sent. This is a bug in "
-              f"blovl: please report it to {REPORT_TO} with the scenario file and this command "
-              f"line", file=sys.stderr)
-        return PLANNER_BUG
-    except PlanningError as exc:
-        print(f"blovl: planning failed: {exc}", file=sys.stderr)
-        return 3
-    except BridgeInputError as exc:
-        print(f"blovl: error: {exc}", file=sys.stderr)
-        return 2
-    except BridgeError as exc:
-        print(f"blovl: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt as exc:
-        # during an upload the message says what the vehicle's mission now is
-        text = str(exc)
-        print(f"blovl: interrupted{': ' + text if text else ''}", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        return getattr(app, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -35,7 +35,7 @@ from .args import number
 
 __all__ = ["DEMO_MISSION", "popup_obstacle", "register", "track_enu"]
 
-DEMO_MISSION = Path(__file__).resolve().parents[1] / "missions" / "demo-150-origin.json"
+DEMO_MISSION = Path(__file__).resolve().parents[2] / "missions" / "demo-150-origin.json"
 _POPUP_SIZE_M = 50.0
 
 
@@ -145,7 +145,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from ..plot import picture_format
-    from . import build_parser
+    from .app import build_parser
     from .args import check_outputs
     from .fly import Prepared, fly_prepared
 

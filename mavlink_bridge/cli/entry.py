@@ -21,7 +21,7 @@ def main(argv: list[str] | None = None, *, exit_now: bool = True) -> int:
     (the interpreter's own shutdown may see the interrupt again and die by SIGINT instead of
     exiting 130); tests that call this in-process pass False."""
     try:
-        from . import main as cli_main
+        from .app import main as cli_main
 
         code = cli_main(argv)
     except KeyboardInterrupt as exc:

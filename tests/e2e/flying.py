@@ -1,9 +1,14 @@
 """Running ``blovl fly`` as a real process next to ``python -m sitl_mock``, for the end-to-end
 tests: its JSON log followed as it is written, a UDP relay that can cut the link, the mock's
-flown track in the scenario's frame. Every wait is for a line or a message, with a timeout."""
+flown track in the scenario's frame. Every wait is for a line or a message, with a timeout.
+
+The log is followed with Linux inotify: a wait sleeps in ``select`` until the process writes
+to the log (or exits), and never polls the file on a timer.
+"""
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import select
@@ -48,11 +53,52 @@ def clear_point(scenario, near, *, margin_m: float = 15.0) -> list[float]:
     raise AssertionError(f"no point {margin_m} m clear of the obstacles near {near}")
 
 
+class LogWatch:
+    """Readable (``select``) once a file has been written to or closed since :meth:`clear`
+    (Linux inotify: IN_MODIFY, IN_CLOSE_WRITE)."""
+
+    _EVENTS = 0x00000002 | 0x00000008
+
+    def __init__(self, path: Path) -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if not hasattr(libc, "inotify_init1"):
+            raise OSError("following a log as it is written needs Linux inotify")
+        self._fd = libc.inotify_init1(os.O_NONBLOCK | os.O_CLOEXEC)
+        if self._fd < 0:
+            raise OSError(ctypes.get_errno(), "inotify_init1 failed")
+        if libc.inotify_add_watch(self._fd, os.fsencode(path), self._EVENTS) < 0:
+            err = ctypes.get_errno()
+            os.close(self._fd)
+            raise OSError(err, f"inotify_add_watch {path} failed")
+
+    def fileno(self) -> int:
+        return self._fd
+
+    def clear(self) -> None:
+        """Forget the writes so far (call before reading the file: a write after that read
+        makes it readable again)."""
+        try:
+            while os.read(self._fd, 65536):
+                pass
+        except BlockingIOError:
+            pass
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+
 class FlyProcess:
     """``python -m mavlink_bridge fly ...`` with ``--log``; its output kept, its log followed."""
 
     def __init__(self, args: list[str], log: Path) -> None:
         self.log = log
+        log.touch()  # fly appends to it; it must exist to be watched
+        self._watch = LogWatch(log)
+        # written to (by the output reader) when the process has closed its output: exited
+        self._exit_r, self._exit_w = os.pipe()
+        self._exited = threading.Event()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "fly", *args,
                                       "--log", str(log), "--quiet"],
@@ -68,6 +114,11 @@ class FlyProcess:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
             self.lines.append(line)
+        self._exited.set()
+        try:
+            os.write(self._exit_w, b"x")
+        except OSError:
+            pass  # closed already: nobody waits any more
 
     @property
     def output(self) -> str:
@@ -92,25 +143,25 @@ class FlyProcess:
         return len(self.records)
 
     def wait_for(self, predicate, timeout_s: float, what: str, *, since: int = 0):
-        """The first log record from number ``since`` on for which ``predicate`` is true."""
+        """The first log record from number ``since`` on for which ``predicate`` is true; waits
+        for the process to write to its log (or to exit), at most ``timeout_s``."""
         end = time.monotonic() + timeout_s
         seen = since
         while True:
+            exited = self._exited.is_set()  # (then everything it wrote is in the file)
+            self._watch.clear()
             self.poll_log()
             for r in self.records[seen:]:
                 if predicate(r):
                     return r
             seen = len(self.records)
-            if self.proc.poll() is not None:
-                self.poll_log()
-                for r in self.records[seen:]:
-                    if predicate(r):
-                        return r
-                raise AssertionError(f"blovl fly exited ({self.proc.returncode}) before "
-                                     f"{what}:\n{self.output}")
-            if time.monotonic() > end:
+            if exited:
+                code = self.proc.wait(5)
+                raise AssertionError(f"blovl fly exited ({code}) before {what}:\n{self.output}")
+            left = end - time.monotonic()
+            if left <= 0:
                 raise AssertionError(f"no {what} within {timeout_s} s:\n{self.output}")
-            time.sleep(0.02)  # polling a file that another process appends to
+            select.select([self._watch, self._exit_r], [], [], left)
 
     def event(self, kind: str, timeout_s: float = 60.0, where=lambda r: True, *,
               since: int = 0) -> dict:
@@ -145,6 +196,12 @@ class FlyProcess:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(5)
+        self._reader.join(timeout=5)
+        self._watch.close()
+        for fd in (self._exit_r, self._exit_w):
+            if fd >= 0:
+                os.close(fd)
+        self._exit_r = self._exit_w = -1
 
 
 class Relay:

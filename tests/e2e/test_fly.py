@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import re
+import signal
 import subprocess
 import sys
 
@@ -144,7 +145,7 @@ def test_link_loss_is_survived_and_a_restart_carries_on_the_flight(flavour, tmp_
                 fly.event("link", 10.0, where=lambda r: "back" in r["text"], since=mark)
                 seq = fly.event("reached", 30.0, where=lambda r: r["seq"] >= 4)["seq"]
                 fly.kill()            # the process dies mid-flight
-                assert fly.wait(10) != 0
+                assert fly.wait(10) == -signal.SIGKILL
             finally:
                 fly.close()
             again = FlyProcess(args, tmp_path / "log2.jsonl")

@@ -11,7 +11,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pymap3d
@@ -21,7 +20,7 @@ from mavsdk.plugins.mission_raw import MissionRaw
 
 from mavlink_bridge.cli import main
 from mavlink_bridge.link import Codec
-from mavlink_bridge.protocol import Cmd, Heartbeat, MavAutopilot, MavType
+from mavlink_bridge.protocol import Cmd, Heartbeat, MavAutopilot, MavType, MissionCount
 from mavlink_bridge.units import deg_to_e7
 from planner import Origin, Plan, Scenario, save_plan, save_scenario
 
@@ -44,15 +43,45 @@ class Mock:
              "--flavour", flavour, "--duration", "120", *extra],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         self.url = f"udpin:127.0.0.1:{self.port}"
+        self._lines: list[str] = []
+        self._done = False
+        self._changed = threading.Condition()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            with self._changed:
+                self._lines.append(line)
+                self._changed.notify_all()
+        with self._changed:
+            self._done = True
+            self._changed.notify_all()
+
+    def wait_line(self, predicate, timeout_s: float, what: str) -> str:
+        """The first line of the mock's stderr for which ``predicate`` holds (waits for it)."""
+        def found():
+            return next((line for line in self._lines if predicate(line)), None)
+
+        with self._changed:
+            self._changed.wait_for(lambda: self._done or found() is not None, timeout_s)
+            line = found()
+            if line is None:
+                raise AssertionError(f"no {what} from the mock within {timeout_s} s:\n"
+                                     + "".join(self._lines[-20:]))
+            return line
 
     def stop(self) -> str:
         self.proc.terminate()
         try:
-            _, err = self.proc.communicate(timeout=10)
+            self.proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            _, err = self.proc.communicate()
-        return err
+            self.proc.wait()
+        self._reader.join(timeout=5)
+        with self._changed:
+            return "".join(self._lines)
 
 
 @pytest.fixture(params=["ardupilot", "px4"])
@@ -105,7 +134,9 @@ def test_upload_puts_every_planned_waypoint_on_the_vehicle_where_pymap3d_puts_it
         lat, lon, _ = pymap3d.enu2geodetic(e, n, u, ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
         assert (it.x, it.y) == (deg_to_e7(lat), deg_to_e7(lon))
         assert it.z == pytest.approx(u, abs=0.01)
-        assert it.frame in (3, 6)
+        # GLOBAL_RELATIVE_ALT_INT as sent; ArduPilot keeps the frame's meaning, not its INT
+        # encoding, and gives GLOBAL_RELATIVE_ALT back
+        assert it.frame == {"ardupilot": 3, "px4": 6}[mock.flavour]
 
 
 def test_upload_plan_with_fence_then_download(tmp_path, capsys, mock):
@@ -151,41 +182,61 @@ def test_upload_under_30_percent_loss_succeeds_within_its_retries(tmp_path, caps
     assert "dropped" in log  # the mock did lose messages
 
 
-def test_a_vehicle_that_never_answers_times_out_in_bounded_time(tmp_path, capsys):
+def test_a_vehicle_that_never_answers_times_out_after_its_wait(tmp_path, capsys):
+    # The wait itself (that it ends once --wait seconds have passed on the link's clock) is
+    # test_bridge_link's, on a fake clock; here: the flag is the wait, and the message says so.
     port = free_port()
-    t0 = time.monotonic()
     rc, _out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect",
                            f"udpin:127.0.0.1:{port}", "--wait", "1")
-    assert rc == 1 and time.monotonic() - t0 < 5
-    assert "no autopilot heartbeat" in err and "nothing was sent" in err
+    assert rc == 1
+    assert f"no autopilot heartbeat on udpin:127.0.0.1:{port} within 1 s" in err, err
+    assert "nothing was sent" in err
     assert err.count("\n") == 1  # one line
 
 
 def test_a_vehicle_that_only_sends_heartbeats_gives_a_timeout_error(tmp_path, capsys):
+    """--retries 2 --attempts 2: the count is sent 3 times per attempt, then it gives up."""
     port = free_port()
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
     stop = threading.Event()
 
     def heartbeats():
         codec = Codec(1, 1)
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            while not stop.wait(0.2):
-                s.sendto(codec.encode(Heartbeat(type=MavType.QUADROTOR,
-                                                autopilot=MavAutopilot.ARDUPILOTMEGA)),
-                         ("127.0.0.1", port))
+        while True:
+            vehicle.sendto(codec.encode(Heartbeat(type=MavType.QUADROTOR,
+                                                  autopilot=MavAutopilot.ARDUPILOTMEGA)),
+                           ("127.0.0.1", port))
+            if stop.wait(0.2):  # the vehicle's heartbeat rate
+                return
 
     th = threading.Thread(target=heartbeats, daemon=True)
     th.start()
     try:
-        t0 = time.monotonic()
         rc, _out, err = run_cli(capsys, "upload", str(scenario_file(tmp_path)), "--connect",
                                f"udpin:127.0.0.1:{port}", "--timeout", "0.2", "--retries", "2",
                                "--attempts", "2")
-        elapsed = time.monotonic() - t0
     finally:
         stop.set()
         th.join(2)
-    assert rc == 1 and elapsed < 10
-    assert "failed at count" in err and "may be damaged" in err
+    # Everything the CLI sent is in the vehicle's socket by now (loopback delivers at once).
+    vehicle.setblocking(False)
+    heard = []
+    codec = Codec(1, 1)
+    try:
+        while True:
+            heard += [r.msg for r in codec.decode(vehicle.recv(65535))]
+    except BlockingIOError:
+        pass
+    finally:
+        vehicle.close()
+    assert rc == 1
+    counts = [m for m in heard if isinstance(m, MissionCount)]
+    assert len(counts) == 2 * (1 + 2), [type(m).__name__ for m in heard]
+    assert {m.count for m in counts} == {4}
+    assert "mission upload of 4 items failed at count" in err and "no progress after 2 retries" in err
+    assert "(attempt 2 of 2; attempt 1 failed at count)" in err
+    assert "may be damaged" in err
     assert err.count("\n") == 1
 
 
@@ -318,19 +369,25 @@ def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
     item): exit 130, one line, and the sentence on the vehicle's mission."""
     import signal
 
-    m = Mock("ardupilot", "--delay-ms", "400")  # every datagram 0.4 s late: a slow upload
+    # every datagram 0.2 s late (an item every 0.4 s), and each mission message it handles in
+    # its debug log
+    m = Mock("ardupilot", "--delay-ms", "200", "-vv")
     try:
         proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "upload",
                                  str(scenario_file(tmp_path)), "--connect", m.url,
                                  "--wait", "10"], stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         try:
-            # the first heartbeat takes 0.4 s, the round trip probe and COUNT another second;
-            # 20 items at 0.8 s each are far from done at 3 s
-            _out, err = proc.communicate(timeout=3.0)
-        except subprocess.TimeoutExpired:
+            # the vehicle has replaced its first items: the upload is under way, with more
+            # than ten items (four seconds) to go
+            m.wait_line(lambda line: "MISSION_ITEM_INT seq 2 from" in line, 30.0,
+                        "third mission item")
             proc.send_signal(signal.SIGINT)
             _out, err = proc.communicate(timeout=15)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
     finally:
         m.stop()
     assert proc.returncode == 130, err
@@ -338,30 +395,34 @@ def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
     assert err.startswith("blovl: interrupted") and "may be damaged" in err
 
 
-def test_ctrl_c_while_planning_ends_with_one_line(tmp_path):
-    import signal
-
+def test_ctrl_c_while_planning_ends_with_one_line(tmp_path, monkeypatch, capsys):
+    """The interrupt raised inside the planner, where its first progress report runs (as a
+    SIGINT then would), not a signal timed to land while it plans."""
     import planner
     import planner.generate
+    from mavlink_bridge.cli import entry
 
-    big = tmp_path / "big.json"
-    planner.save_scenario(planner.generate.random_scenario(n=400, seed=1, kind="city"), big)
-    proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "plan", str(big),
-                             "--planner", "vg2d"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        proc.communicate(timeout=0.8)  # loading modules, or planning
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGINT)
-    _out, err = proc.communicate(timeout=30)
-    if proc.returncode == 0:
-        pytest.skip("the plan finished before the signal: nothing to interrupt")
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and err.strip() == "blovl: interrupted"
+    city = tmp_path / "city.json"
+    planner.save_scenario(planner.generate.random_scenario(n=40, seed=1, kind="city"), city)
+    real_plan = planner.plan
+    reports = []
+
+    def ctrl_c(progress):
+        reports.append(progress)
+        raise KeyboardInterrupt
+
+    def plan_until_interrupted(scenario, config=None, **kw):
+        return real_plan(scenario, config, **{**kw, "progress": ctrl_c})
+
+    monkeypatch.setattr(planner, "plan", plan_until_interrupted)
+    assert entry.main(["plan", str(city), "--planner", "vg2d"], exit_now=False) == 130
+    assert [r.planner for r in reports] == ["vg2d"]  # it was planning, and stopped there
+    out, err = capsys.readouterr()
+    assert err == "blovl: interrupted\n" and "wrote" not in out
 
 
 def test_a_ctrl_c_while_the_modules_load_is_one_line(monkeypatch, capsys):
-    import mavlink_bridge.cli as cli_module
+    import mavlink_bridge.cli.app as cli_module
     from mavlink_bridge.cli import entry
 
     def interrupted(*_a, **_k):

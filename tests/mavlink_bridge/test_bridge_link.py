@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import math
 import socket
-import threading
-import time
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
@@ -234,57 +232,66 @@ def test_udp_link_finds_the_autopilot_and_takes_its_sysid():
     link = Link(parse_url(f"udpin:127.0.0.1:{port}"), identity=Identity.companion())
     peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     peer.settimeout(2.0)
-    stop = threading.Event()
-    heard: list = []
-
-    def vehicle():
-        gcs = Codec(255, 190)
-        other = Codec(7, 191)
-        ap = Codec(42, 1)
-        while not stop.is_set():
-            # a GCS, a companion (autopilot INVALID) and then the autopilot
-            for c, hb in ((gcs, Heartbeat(type=MavType.GCS, autopilot=MavAutopilot.INVALID)),
-                          (other, Heartbeat(type=MavType.ONBOARD_CONTROLLER,
-                                            autopilot=MavAutopilot.INVALID)),
-                          (ap, Heartbeat(type=MavType.QUADROTOR,
-                                         autopilot=MavAutopilot.ARDUPILOTMEGA))):
-                peer.sendto(c.encode(hb), ("127.0.0.1", port))
-            try:
-                data, _ = peer.recvfrom(2048)
-                heard.extend(Codec(42, 1).decode(data))
-            except OSError:  # nothing from the bridge within the timeout: keep announcing
-                pass
-            time.sleep(0.05)  # the vehicle's heartbeat rate, not a wait for a result
-
-    th = threading.Thread(target=vehicle, daemon=True)
-    th.start()
     try:
+        # A GCS, a companion (autopilot INVALID) and then the autopilot; on loopback they are
+        # in the link's socket when sendto returns, so no thread has to keep announcing them.
+        for c, hb in ((Codec(255, 190), Heartbeat(type=MavType.GCS,
+                                                  autopilot=MavAutopilot.INVALID)),
+                      (Codec(7, 191), Heartbeat(type=MavType.ONBOARD_CONTROLLER,
+                                                autopilot=MavAutopilot.INVALID)),
+                      (Codec(42, 1), Heartbeat(type=MavType.QUADROTOR,
+                                               autopilot=MavAutopilot.ARDUPILOTMEGA))):
+            peer.sendto(c.encode(hb), ("127.0.0.1", port))
         v = wait_for_autopilot(link, timeout_s=5.0)
         assert (v.system, v.component, v.flavour) == (42, 1, "ardupilot")
         assert link.codec.system == 42 and link.codec.component == 191
         link.heartbeat()
-        deadline = time.monotonic() + 3
-        while time.monotonic() < deadline and not any(
-                r.src_system == 42 and r.src_component == 191 for r in heard):
-            time.sleep(0.05)
-        ours = [r for r in heard if (r.src_system, r.src_component) == (42, 191)]
-        assert ours and ours[-1].msg.type == MavType.ONBOARD_CONTROLLER
+        # what the bridge says next is ours, as the vehicle's sysid (a wait on the socket)
+        reader = Codec(42, 1)
+        ours = []
+        while not ours:
+            try:
+                data, _ = peer.recvfrom(2048)
+            except TimeoutError:
+                pytest.fail("no heartbeat from the bridge within 2 s")
+            ours = [r for r in reader.decode(data) if (r.src_system, r.src_component) == (42, 191)]
+        assert ours[-1].msg.type == MavType.ONBOARD_CONTROLLER
         assert ours[-1].msg.autopilot == MavAutopilot.INVALID
     finally:
-        stop.set()
-        th.join(2)
         peer.close()
         link.close()
 
 
+class SteppingClock:
+    """A link clock that moves ``step_s`` at each read: with steps as long as the link's
+    longest receive wait (0.5 s), every wait is over when it is next read, so nothing blocks."""
+
+    def __init__(self, step_s: float = 0.5, max_reads: int = 1000) -> None:
+        self.now = 100.0
+        self.step_s = step_s
+        self.reads = 0
+        self.max_reads = max_reads
+
+    def __call__(self) -> float:
+        self.reads += 1
+        if self.reads > self.max_reads:
+            raise AssertionError(f"read {self.max_reads} times: the wait never gave up")
+        self.now += self.step_s
+        return self.now
+
+
 @pytest.mark.network
-def test_no_autopilot_is_a_link_error_in_bounded_time():
+def test_no_autopilot_is_a_link_error_once_the_wait_is_over_on_the_links_clock():
     port = free_udp_port()
-    with Link(parse_url(f"udpin:127.0.0.1:{port}")) as link:
-        t0 = time.monotonic()
-        with pytest.raises(LinkError, match="no autopilot heartbeat"):
-            wait_for_autopilot(link, timeout_s=0.6)
-        assert time.monotonic() - t0 < 2.0
+    clock = SteppingClock()
+    with Link(parse_url(f"udpin:127.0.0.1:{port}"), clock=clock) as link:
+        start = clock.now
+        with pytest.raises(LinkError, match=rf"no autopilot heartbeat on udpin:127.0.0.1:{port} "
+                                            r"within 3 s: nothing arrived at all"):
+            wait_for_autopilot(link, timeout_s=3.0)
+        # not before 3 s of the link's clock, and at the first look after that (a turn of its
+        # loop reads the clock 4 times here: 2 s)
+        assert 3.0 <= clock.now - start <= 3.0 + 4 * clock.step_s
 
 
 def test_unopenable_link_is_a_link_error():

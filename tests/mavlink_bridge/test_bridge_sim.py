@@ -16,7 +16,7 @@ from mavlink_bridge.compare import mission_differences
 from mavlink_bridge.errors import TransferError, UploadError, VerifyMismatch
 from mavlink_bridge.mission import MissionOptions, fence_items, rally_items, to_mission_items
 from mavlink_bridge.protocol import MissionItem
-from mavlink_bridge.session import Session
+from mavlink_bridge.session import Session, damage_note
 from mavlink_bridge.transfer import TransferConfig
 from planner import Obstacle, Origin, Plan
 from sitl_mock.mission_server import MissionServer
@@ -25,6 +25,7 @@ from tests.memlink import Faults, SimLink, SimNet, vehicle_of
 CLIENT = (245, 191)
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
 HOME = (ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
+STAGES = ("upload", "uncertain", "verify-download", "verify")  # of session.damage_note
 
 
 def random_plan(rng: np.random.Generator, n: int) -> Plan:
@@ -86,7 +87,8 @@ def test_download_clear_and_set_current():
     s.set_current(3)
     assert server.current_seq == 3
     s.clear()
-    assert s.download() == [] or len(s.download()) == 1  # ArduPilot keeps its home slot
+    (home,) = s.download()  # ArduPilot keeps its home slot, and only that
+    assert (home.seq, home.x, home.y) == (0, round(HOME[0] * 1e7), round(HOME[1] * 1e7))
     assert server.count(0) == 1
 
 
@@ -176,9 +178,19 @@ def test_500_random_fault_schedules_never_report_a_wrong_mission_as_verified():
             report = s.upload_verified(items, attempts=3)
         except UploadError as exc:
             text = str(exc)
-            assert "failed" in text or "differs" in text, text
-            assert ("damaged" in text or "keeps its previous mission" in text
-                    or "do not fly it" in text or "unverified" in text), text
+            # what went wrong: a transfer that failed, or a mission read back that differs
+            if isinstance(exc.__cause__, VerifyMismatch):
+                assert "differs" in text, text
+            else:
+                assert isinstance(exc.__cause__, TransferError) and "failed" in text, text
+            # and what the vehicle now holds: the note of one stage, which agrees with the flag
+            notes = {damage_note(flavour, stage=stage) for stage in STAGES}
+            (damaged,) = {d for note, d in notes if text.endswith(note)} or {None}
+            assert exc.mission_may_be_damaged is damaged, text
+            if not damaged:
+                # not damaged: its previous mission (none here), or all of ours (a PX4 that
+                # completed an earlier attempt after the client gave up on it)
+                assert server.count(0) == 0 or stored_matches(server, items, flavour), text
             if tampered:
                 outcomes["caught_tamper"] += isinstance(exc.__cause__, VerifyMismatch)
             outcomes["failed"] += 1

@@ -79,3 +79,9 @@ def test_no_autopilot_on_the_link_is_a_mavlink_failure(scenario_file, tmp_path, 
                      f"udpin:127.0.0.1:{free_udp_port()}", "--wait", "0.5",
                      "--state-dir", str(tmp_path / "st")], capsys)
     assert code == 1 and "no autopilot heartbeat" in err
+
+
+def test_the_demo_finds_its_bundled_mission():
+    from mavlink_bridge.cli.demo import DEMO_MISSION
+
+    assert DEMO_MISSION.is_file(), DEMO_MISSION

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -37,7 +38,9 @@ def test_plan_writes_plan_json_and_picture(tmp_path, capsys):
     w = np.array(plan["waypoints"])
     assert w[0].tolist() == [0, 0, 20] and w[-1].tolist() == [100, 0, 20]
     assert plan["planner"] == "blovl3d"
-    assert plan["length_m"] == pytest.approx(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
+    # Round the side of the 20 m box (50 m high, cheaper than over it) at the 2 m clearance:
+    # to the corner 12 m out, along 24 m, back (the planner's 1 cm margin adds under 1 cm).
+    assert plan["length_m"] == pytest.approx(2 * math.hypot(38.0, 12.0) + 24.0, abs=0.05)
     lat, lon, _ = pymap3d.enu2geodetic(w[:, 0], w[:, 1], w[:, 2], 47.397742, 8.545594, 488.0)
     wgs = np.array(plan["waypoints_wgs84"])
     np.testing.assert_allclose(wgs[:, 0], lat, atol=1e-12)

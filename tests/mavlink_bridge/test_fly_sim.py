@@ -14,7 +14,6 @@ import json
 
 import numpy as np
 import pytest
-from tests.mavlink_bridge.flight_sim import Faults, SimLink, VehicleNet, vehicle_of
 
 import planner
 import planner.generate
@@ -30,6 +29,7 @@ from planner import Obstacle, Origin
 from planner.geodesy import wgs84_to_enu
 from planner.scenario import point_prism_distance
 from sitl_mock.autopilot import Autopilot, VehicleConfig
+from tests.mavlink_bridge.flight_sim import Faults, SimLink, VehicleNet, vehicle_of
 
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
 HOME = (ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)

@@ -19,7 +19,7 @@ from mavlink_bridge.plot import (
 )
 from planner.generate import random_scenario
 from planner.io import load_scenario
-from planner.result import Plan, path_length
+from planner.result import Plan
 from planner.scenario import Obstacle, Scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -205,6 +205,9 @@ def test_planes_are_clipped_to_the_scene_and_do_not_stretch_the_views(paper):
 
 FINAL = np.array(WAYPOINTS)
 INITIAL = FINAL + np.array([[0.0, 0.0, 0.0]] * 2 + [[80.0, -40.0, 0.0]] * 3 + [[0.0, 0.0, 0.0]])
+# Their lengths, the legs summed by hand (math.dist): FINAL 1336.718 m, INITIAL 1369.389 m.
+# A flown track whose length needs no sum: legs of 500 m and 1000 m (3-4-5 triangles).
+SQUARE_TRACK = np.array([[30.0, 20.0, 20.0], [330.0, 420.0, 20.0], [930.0, 1220.0, 20.0]])
 POP_UP = Obstacle(id="pop-up-1", footprint=[[600, 640], [680, 640], [680, 720], [600, 720]],
                   base=0, top=120)
 
@@ -262,24 +265,23 @@ def test_no_plan_and_a_track_too_short_to_draw(paper):
 
 def test_the_default_title_names_the_replans_and_the_lengths(paper):
     planned = [INITIAL, INITIAL[::-1], FINAL]
-    track = _track(FINAL)
-    expected = (f"{paper.name}: 2 replans, final plan {path_length(FINAL):.1f} m, "
-                f"flown {path_length(track):.1f} m")
+    track = SQUARE_TRACK
+    expected = f"{paper.name}: 2 replans, final plan 1336.7 m, flown 1500.0 m"
     assert render_flight_png(paper, planned=planned, flown=track, dpi=40) == \
         render_flight_png(paper, planned=planned, flown=track, title=expected, dpi=40)
     assert render_flight_png(paper, planned=[FINAL], dpi=40) == \
         render_flight_png(paper, planned=[FINAL], title=f"{paper.name}: 0 replans, final plan "
-                          f"{path_length(FINAL):.1f} m", dpi=40)
+                          "1336.7 m", dpi=40)
 
 
 def test_the_legend_names_every_layer(paper):
-    track = _track(FINAL)
-    top, _ = _views(paper, planned=[INITIAL, INITIAL + 5.0, INITIAL + 10.0, FINAL], flown=track,
-                    extra_obstacles=[POP_UP], replans=[FINAL[1], FINAL[2], FINAL[3]])
+    top, _ = _views(paper, planned=[INITIAL, INITIAL + 5.0, INITIAL + 10.0, FINAL],
+                    flown=SQUARE_TRACK, extra_obstacles=[POP_UP],
+                    replans=[FINAL[1], FINAL[2], FINAL[3]])
     labels = [t.get_text() for t in top.get_legend().get_texts()]
-    assert labels[:6] == ["pop-up obstacles (1)", f"initial plan ({path_length(INITIAL):.0f} m)",
-                          "earlier replans (2)", f"final plan ({path_length(FINAL):.0f} m)",
-                          f"flown track ({path_length(track):.0f} m)", "replan started (3)"]
+    assert labels[:6] == ["pop-up obstacles (1)", "initial plan (1369 m)",
+                          "earlier replans (2)", "final plan (1337 m)",
+                          "flown track (1500 m)", "replan started (3)"]
     assert labels[6].startswith("start (") and labels[7].startswith("target (")
     top, _ = _views(paper, planned=[FINAL])
     assert [t.get_text() for t in top.get_legend().get_texts()][0].startswith("final plan (")

@@ -117,9 +117,11 @@ def test_free_point_is_outside_every_inflated_obstacle_and_no_further_than_neede
                                margin_m=1.0)
         assert point_prism_distance(q[None], obstacles).min() >= 6.0 - 1e-6
         assert 10.0 <= q[2] <= 150.0
-        # never further than the way straight up over everything
-        assert np.linalg.norm(q - p) <= max(0.0, 100 + 6.1 - p[2]) + 1e-6 or \
-            point_prism_distance(p[None], obstacles).min() >= 6.0
+        if point_prism_distance(p[None], obstacles).min() >= 6.0:
+            assert q.tolist() == p.tolist()  # free already: the point itself
+        else:
+            # never further than the way straight up over everything
+            assert np.linalg.norm(q - p) <= max(0.0, 100 + 6.1 - p[2]) + 1e-6
 
 
 def test_an_extra_obstacle_around_the_target_means_no_path():

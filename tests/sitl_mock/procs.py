@@ -74,16 +74,6 @@ def running_mock(*args: str, module: str = "sitl_mock") -> Iterator[MockProcess]
         mock.close()
 
 
-def wait_for(predicate, timeout_s: float = MAVLINK_SILENCE_S, what: str = "condition"):
-    """Poll ``predicate()`` (which itself blocks briefly) until it returns something truthy."""
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        value = predicate()
-        if value:
-            return value
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-
-
 class Gcs:
     """A pymavlink (mavutil) ground station listening on a free UDP port of 127.0.0.1."""
 

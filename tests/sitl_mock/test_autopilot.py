@@ -10,7 +10,6 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-import time
 
 import pytest
 
@@ -132,10 +131,10 @@ def rc(target=(1, 1), **channels: int):
     ("ardupilot", mav.MAV_AUTOPILOT_ARDUPILOTMEGA, 0), ("px4", mav.MAV_AUTOPILOT_PX4, 0x03040000)])
 def test_heartbeat_identity_at_1_hz(flavour, autopilot, mode):
     p = vehicle(flavour)
-    p.advance(5.0)
-    beats = p.of_type("HEARTBEAT")
-    assert len(beats) in (5, 6)
-    hb = beats[0]
+    p.advance(5.0, step_s=0.25)  # polls that land on each whole second (0.25 is exact)
+    times = [t for t, m in p.seen if m.get_type() == "HEARTBEAT"]
+    assert times == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+    hb = p.of_type("HEARTBEAT")[0]
     assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
     assert (hb.type, hb.autopilot, hb.custom_mode) == (mav.MAV_TYPE_QUADROTOR, autopilot, mode)
     assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
@@ -589,21 +588,20 @@ def test_vehicle_clock_runs_speedup_times_faster_than_the_link():
 # --------------------------------------------------------------------------- bounded work
 
 
-def test_a_huge_clock_jump_runs_a_bounded_number_of_steps_and_returns_quickly(caplog):
+def test_a_huge_clock_jump_runs_a_bounded_number_of_steps_and_falls_behind(caplog):
     ap = Autopilot(VehicleConfig(home=HOME, speedup=MAX_SPEEDUP, ready_after_s=0.0))
     ap.poll(0.0)
     step = ap.config.step_s
     with caplog.at_level(logging.WARNING, logger="sitl_mock.autopilot"):
-        started = time.perf_counter()
         ap.poll(100.0)  # 10**6 steps due (unbounded, seconds of work)
-        assert time.perf_counter() - started < 1.0
+        # The vehicle's clock moves by whole steps: this call ran MAX_STEPS_PER_CALL of them.
         assert ap.sim_time_s == pytest.approx(MAX_STEPS_PER_CALL * step)
-        started = time.perf_counter()
-        ap.poll(1e9)  # 10**13 steps due
+        assert ap.behind_s == pytest.approx(100.0 * MAX_SPEEDUP - MAX_STEPS_PER_CALL * step)
+        ap.poll(1e9)  # 10**13 steps due: as many again, no more
+        assert ap.sim_time_s == pytest.approx(2 * MAX_STEPS_PER_CALL * step)
         ap.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3), src=(245, 190),
-                   now_s=2e9)
-        assert time.perf_counter() - started < 1.0
-    assert ap.sim_time_s == pytest.approx(3 * MAX_STEPS_PER_CALL * step)
+                   now_s=2e9)  # a message handled late runs the same bounded catch-up
+        assert ap.sim_time_s == pytest.approx(3 * MAX_STEPS_PER_CALL * step)
     assert ap.behind_s == pytest.approx(2e9 * MAX_SPEEDUP - 3 * MAX_STEPS_PER_CALL * step)
     behind = [r for r in caplog.records if "falls behind" in r.getMessage()]
     assert len(behind) == 1  # said once
@@ -620,11 +618,11 @@ def test_a_jump_in_flight_is_bounded_too():
     fly(p, "ardupilot", [(0.0, 5000.0, 30.0)])
     p.advance(0.01)
     assert not ap.body.landed
-    before = len(samples)
-    started = time.perf_counter()
+    before, behind = len(samples), ap.behind_s
     ap.poll(p.now + 1e6)
-    assert time.perf_counter() - started < 1.0
     assert len(samples) - before == MAX_STEPS_PER_CALL  # one track sample per step
+    assert ap.behind_s - behind == pytest.approx(1e6 * MAX_SPEEDUP
+                                                 - MAX_STEPS_PER_CALL * ap.config.step_s)
 
 
 def test_at_the_highest_speedup_polled_every_turn_it_keeps_up(caplog):

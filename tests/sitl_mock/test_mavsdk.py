@@ -102,16 +102,20 @@ def wait_event(subscribe, done, timeout_s: float, what: str):
     return seen
 
 
-def poll_until(get, done, timeout_s: float, what: str):
-    """Ask ``get()`` every 50 ms until ``done(value)``; the value."""
-    end = time.monotonic() + timeout_s
-    tick = threading.Event()
-    while time.monotonic() < end:
-        value = get()
+def subscribe_value(subscribe, get, done):
+    """Subscribe a callback for ``done(value)``, then look at ``get()`` once (a value that came
+    before the subscription); the event that is set once a value is done, and the values."""
+    seen: list = []
+    event = threading.Event()
+
+    def callback(value, _user_data=None):
+        seen.append(value)
         if done(value):
-            return value
-        tick.wait(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+            event.set()
+
+    subscribe(callback)
+    callback(get())
+    return event, seen
 
 
 def arm_when_ready(action: Action, timeout_s: float = 15.0) -> list:
@@ -161,6 +165,10 @@ def test_mavsdk_mission_fence_and_rally_upload_and_download(flavour):
 def test_mavsdk_position_telemetry(flavour, ready):
     with connected(flavour, *ready) as (system, _mock):
         telemetry = Telemetry(system)
+        # MAVSDK asks for HOME_POSITION once it has AUTOPILOT_VERSION, and again every 2 s
+        # while it is refused (before the fix): follow its answers from now on.
+        home_known, homes = subscribe_value(telemetry.subscribe_home, telemetry.home,
+                                            lambda h: not math.isnan(h.latitude_deg))
         if flavour == "ardupilot":
             telemetry.set_rate_position(5.0)  # ArduPilot streams nothing until asked
         # Latitude and longitude read 0 until the GPS fix, then the position.
@@ -170,10 +178,8 @@ def test_mavsdk_position_telemetry(flavour, ready):
         pos = seen[-1]
         assert (pos.latitude_deg, pos.longitude_deg) == pytest.approx(HOME[:2], abs=1e-7)
         assert pos.absolute_altitude_m == pytest.approx(488.0, abs=0.01)
-        # MAVSDK asks for HOME_POSITION once it has AUTOPILOT_VERSION, and again every 2 s
-        # while it is refused (before the fix); poll for its answer.
-        home = poll_until(telemetry.home, lambda h: not math.isnan(h.latitude_deg), 10.0,
-                          "the home position")
+        assert home_known.wait(10.0), f"timed out waiting for the home position; {homes[-1:]}"
+        home = next(h for h in homes if not math.isnan(h.latitude_deg))
         assert (home.latitude_deg, home.longitude_deg) == pytest.approx(HOME[:2], abs=1e-7)
 
 

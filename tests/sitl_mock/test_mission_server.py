@@ -196,7 +196,7 @@ def test_item_out_of_order_is_dropped_and_the_expected_one_asked_again(flavour):
     wire.send(item(0, current=1), 0.1)
     wire.send(item(2, z=99.0), 0.15)  # item 1 was lost, 2 overtook it
     assert server.state is ServerState.RECEIVING
-    assert all(s.z != 99.0 for s in server.stored(0)[1:]) or flavour == "ardupilot"
+    assert 99.0 not in [s.z for s in server.stored(0)]  # neither flavour stored item 2
     again = wire.poll(0.15 + server.request_interval_s)
     assert only(again, REQUEST_TYPE[flavour]).seq == 1
     sent = wire.send(item(1, z=31.0), 1.5) + wire.send(item(2, z=32.0), 1.6)
@@ -413,7 +413,9 @@ def test_request_beyond_the_end_is_an_error(flavour):
     upload(wire, [item(0, current=1), item(1)])
     wire.send(request_list(), 1.0)
     answer = only(wire.send(request_int(5), 1.1), "MISSION_ACK")
-    assert answer.type in (mav.MAV_MISSION_ERROR, mav.MAV_MISSION_INVALID_SEQUENCE)
+    # ArduPilot names the sequence number; PX4 answers a request it did not expect with ERROR.
+    expected = {"ardupilot": mav.MAV_MISSION_INVALID_SEQUENCE, "px4": mav.MAV_MISSION_ERROR}
+    assert answer.type == expected[flavour]
     assert wire.server.state is ServerState.IDLE
 
 
@@ -487,7 +489,8 @@ def test_clear_all_with_type_255_clears_everything(flavour):
     sent = wire.send(mav.MAVLink_mission_clear_all_message(1, 1, 255), 5.0)
     assert only(sent, "MISSION_ACK").type == ACCEPTED
     assert [wire.server.count(t) for t in (1, 2)] == [0, 0]
-    assert wire.server.mission_total in (0, 0xFFFF)
+    # MISSION_CURRENT.total of no mission: ArduPilot 0 (its home slot left out), PX4 65535.
+    assert wire.server.mission_total == {"ardupilot": 0, "px4": 0xFFFF}[flavour]
 
 
 def test_clear_during_an_upload_is_refused(flavour):

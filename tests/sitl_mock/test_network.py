@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import re
 import signal
+import subprocess
 import time
 
 import pytest
@@ -272,23 +273,35 @@ def test_signing_key_makes_it_ignore_unsigned_messages(mavutil):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_signals_end_it_cleanly_within_a_second_at_the_highest_speedup(gcs, sig):
+def test_signals_end_it_cleanly_at_the_highest_speedup(gcs, sig):
+    # How soon it comes back to its stop checks is the bounded work of a turn (see
+    # test_autopilot's bounded-work tests); here: the signal ends it, cleanly, and says so.
     with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup",
                       f"{MAX_SPEEDUP:g}", "--ready-after", "0") as mock:
         gcs.expect("HEARTBEAT")
-        sent = time.monotonic()
-        assert mock.stop(sig, timeout_s=2.0) == 0  # subprocess.TimeoutExpired if it lingers
-        assert time.monotonic() - sent < 2.0
+        try:
+            code = mock.stop(sig, timeout_s=MAVLINK_SILENCE_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"still running {MAVLINK_SILENCE_S:g} s after "
+                        f"{signal.Signals(sig).name}:\n{mock.stderr}")
+        assert code == 0, mock.stderr
         assert f"({signal.Signals(sig).name})" in mock.stderr
 
 
 def test_duration_ends_it_by_itself_at_the_highest_speedup(gcs):
+    # When it stops (after duration_s link seconds, not before) is test_runner's, on a fake
+    # clock; here: the flag is obeyed with nobody stopping it, and the exit is clean.
     with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--speedup",
                       f"{MAX_SPEEDUP:g}", "--duration", "1") as mock:
         gcs.expect("HEARTBEAT")
-        assert mock.wait(5.0) == 0
-        stopped = re.search(r"stopped after ([0-9.]+) s", mock.stderr)
-        assert stopped is not None and 1.0 <= float(stopped.group(1)) < 1.5, mock.stderr
+        try:
+            code = mock.wait(MAVLINK_SILENCE_S)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"--duration 1 still running after {MAVLINK_SILENCE_S:g} s:\n"
+                        f"{mock.stderr}")
+        assert code == 0, mock.stderr
+        # "stopped after N s" with no "(SIGTERM)": no signal ended it
+        assert re.search(r"stopped after [0-9.]+ s\n", mock.stderr), mock.stderr
 
 
 def test_udpin_link_answers_whoever_speaks_first(mavutil):
@@ -336,13 +349,49 @@ def test_blovl_sim_runs_the_same_mock(gcs):
         assert mock.wait(10.0) == 0
 
 
-def test_delay_flag_delays_both_ways(gcs):
-    with running_mock("--link", f"udpout:127.0.0.1:{gcs.port}", "--delay-ms", "200",
-                      "--ready-after", "0"):
-        gcs.expect("HEARTBEAT")
-        start = time.monotonic()
-        assert gcs.command(512, 242).result == 0
-        assert time.monotonic() - start >= 0.39  # 200 ms in, 200 ms out
+def test_delay_flag_delays_both_ways(gcs, monkeypatch):
+    """``--delay-ms 250`` holds what arrives and what leaves for 250 ms of the runner's clock.
+
+    The command line builds its links and runner as always (real sockets on 127.0.0.1); only
+    the runner's loop is replaced by a script that steps it at chosen link times, so the delay
+    is seen in which step lets a message through, not measured with a clock.
+    """
+    from sitl_mock import cli
+    from sitl_mock.runner import Simulator
+
+    seen: dict[str, list] = {}
+
+    def acks_at(sim: Simulator, now_s: float) -> list:
+        sim.step(now_s)  # sent on loopback before step returns: there if it was sent
+        out = []
+        while (msg := gcs.conn.recv_match(type="COMMAND_ACK", blocking=False)) is not None:
+            out.append(msg)
+        return out
+
+    class Scripted(Simulator):
+        def run(self, *, duration_s=None, should_stop=lambda: False):
+            vehicle_receive = self.autopilot.receive
+
+            def receive(msg, *, src, now_s):
+                if msg.get_type() == "COMMAND_LONG":
+                    seen.setdefault("handled", []).append(now_s)
+                return vehicle_receive(msg, src=src, now_s=now_s)
+
+            self.autopilot.receive = receive
+            self.step(0.0)   # the first heartbeat, held until 0.25
+            self.step(0.25)
+            gcs.expect("HEARTBEAT")  # the ground station learns the vehicle's address
+            gcs.mav.command_long_send(1, 1, 512, 0, 242, 0, 0, 0, 0, 0, 0)
+            # read off the socket at 1.0: handled at 1.25, its answer sent at 1.5
+            seen["steps"] = [f"{t:g}: {len(acks_at(self, t))}"
+                             for t in (1.0, 1.2499, 1.25, 1.4999, 1.5)]
+
+    monkeypatch.setattr(cli, "Simulator", Scripted)
+    args = cli.build_parser().parse_args(["--link", f"udpout:127.0.0.1:{gcs.port}",
+                                          "--delay-ms", "250", "--ready-after", "0"])
+    assert cli.run(args) == 0
+    assert seen["handled"] == [1.25]  # 250 ms in
+    assert seen["steps"] == ["1: 0", "1.2499: 0", "1.25: 0", "1.4999: 0", "1.5: 1"]  # and out
 
 
 def test_duplicate_flag_delivers_everything_twice(gcs):
