@@ -274,8 +274,13 @@ class Session:
         start = self.clock()
         retries_before = self.retries_total
         earlier: list[str] = []
+        # an attempt that sent every item may have completed on the vehicle unseen (PX4 then
+        # holds the new mission although a later attempt failed)
+        completed_maybe = False
 
         def failed(text: str, stage: str, cause: BaseException) -> UploadError:
+            if stage == "upload" and completed_maybe:
+                stage = "uncertain"
             note, damaged = damage_note(flavour, stage=stage)
             tried = f" (attempt {attempt} of {attempts}; {'; '.join(earlier)})" if earlier else ""
             err = UploadError(f"{text}{tried}; {note}", mission_may_be_damaged=damaged)
@@ -290,6 +295,7 @@ class Session:
             try:
                 self.run(up)
             except TransferError as exc:
+                completed_maybe |= up.sent_every_item and isinstance(exc, TransferTimeout)
                 if not up.final_ack_uncertain:
                     if not last and _retriable(exc):
                         log.warning("%s; uploading again (attempt %d of %d)", exc, attempt + 1,
@@ -318,6 +324,14 @@ class Session:
             mismatch = VerifyMismatch(
                 f"{what}: the mission read back differs in {len(diffs)} place(s): "
                 + "; ".join(diffs[:3]), differences=tuple(diffs))
+            if end_error is not None and end_error.result == MissionResult.ACCEPTED:
+                # It accepted a mission too early, and what it holds is not ours.
+                if not last:
+                    log.warning("%s, and %s; uploading again", end_error, diffs[0])
+                    earlier.append(f"attempt {attempt} failed at {end_error.step}")
+                    continue
+                raise failed(f"{end_error}, and the mission read back differs ({diffs[0]})",
+                             "verify", mismatch) from mismatch
             if end_error is not None:
                 # The vehicle ended the upload with an error and does not hold the mission.
                 if not last:

@@ -552,6 +552,12 @@ class UploadTransfer(MissionTransfer):
     def what(self) -> str:
         return f"{mission_type_name(self.mission_type)} upload of {len(self._items)} items"
 
+    @property
+    def sent_every_item(self) -> bool:
+        """Every item went out at least once: the vehicle may have completed the upload even
+        when we did not see it end (its final MISSION_ACK lost)."""
+        return len(self._sent) == len(self._items)
+
     def _begin(self, now_s: float) -> list[Message]:
         return self._send_first(now_s, self._count_msg())
 
@@ -603,6 +609,10 @@ class UploadTransfer(MissionTransfer):
                 self._progress(n, n)
                 self._finish()
                 return []
+            # It says it holds a whole mission: perhaps ours, an earlier attempt that it
+            # completed with the items of this one (the same items), perhaps not. Only a
+            # download can tell which.
+            self.final_ack_uncertain = True
             self._fail(RemoteProtocolError,
                        f"the vehicle answered {result_name(ack.type)} before it was sent all "
                        f"items ({len(self._sent)} of {n})", step=step, result=ack.type)

@@ -188,9 +188,9 @@ def test_500_random_fault_schedules_never_report_a_wrong_mission_as_verified():
             (damaged,) = {d for note, d in notes if text.endswith(note)} or {None}
             assert exc.mission_may_be_damaged is damaged, text
             if not damaged:
-                # not damaged: its previous mission (none here), or all of ours (a PX4 that
-                # completed an earlier attempt after the client gave up on it)
-                assert server.count(0) == 0 or stored_matches(server, items, flavour), text
+                # not damaged: its previous mission (none here); a PX4 that completed an earlier
+                # attempt after the client gave up on it is told as "either ... or the new one"
+                assert server.count(0) == 0, text
             if tampered:
                 outcomes["caught_tamper"] += isinstance(exc.__cause__, VerifyMismatch)
             outcomes["failed"] += 1

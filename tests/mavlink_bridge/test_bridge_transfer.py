@@ -181,13 +181,17 @@ def test_request_beyond_count_fails_naming_the_seq():
 
 
 @pytest.mark.parametrize("answered", [0, 1, 2])
-def test_early_accept_is_a_protocol_error(answered):
+def test_early_accept_is_a_protocol_error_whose_verdict_a_download_gives(answered):
+    """The vehicle says it holds a whole mission: maybe ours (an earlier attempt it completed
+    with this one's items), maybe not; the session reads it back to know."""
     t, _ = up(3)
     for k in range(answered):
         t.receive(req(k), now_s=0.1 * (k + 1))
+    assert not t.final_ack_uncertain
     t.receive(ack(MissionResult.ACCEPTED), now_s=0.5)
     assert isinstance(t.error, RemoteProtocolError)
     assert f"({answered} of 3)" in str(t.error) and t.error.result == 0
+    assert t.final_ack_uncertain and not t.sent_every_item
 
 
 @pytest.mark.parametrize("code, name", [
