@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import io
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -70,7 +70,7 @@ def plot_scenario(scenario: Scenario, plan: Plan | None = None,
     scenario : the obstacles, start and target.
     plan : a path to draw in red with its waypoints, or None.
     path : the PNG file to write (atomically: a failed run leaves no half-written file).
-    show_planes : also draw the rotated planes the planner tried, from ``plan.stats["planes"]``
+    show_planes : also draw the rotated planes the planner tried, from ``plan.stats.planes``
         (dicts with ``origin``, ``axis_u``, ``axis_v``, ``extent_m``, ``angle_deg``).
     title : the figure's title; None: the scenario's name, and the plan's planner and length.
     dpi : resolution of the picture, dots per inch.
@@ -389,30 +389,11 @@ def _points(value: Any, what: str, min_rows: int, *, point: bool = False) -> np.
 # -- the rotated planes ---------------------------------------------------------------------------
 
 def _planes(plan: Plan | None) -> list[np.ndarray]:
-    """The planes of ``plan.stats["planes"]`` as (4, 3) corner arrays, ENU metres."""
+    """The planes of ``plan.stats.planes`` as (4, 3) corner arrays, ENU metres."""
     if plan is None:
         return []
-    raw = plan.stats.get("planes", [])
-    if not isinstance(raw, Sequence):
-        return []
-    out = []
-    for p in raw:
-        if not isinstance(p, Mapping):
-            continue
-        try:
-            o = np.asarray(p["origin"], dtype=float)
-            u = np.asarray(p["axis_u"], dtype=float)
-            v = np.asarray(p["axis_v"], dtype=float)
-            umin, umax, vmin, vmax = (float(x) for x in p["extent_m"])
-        except (KeyError, TypeError, ValueError):
-            continue
-        if o.shape != (3,) or u.shape != (3,) or v.shape != (3,):
-            continue
-        quad = np.array([o + a * u + b * v for a, b in
-                         ((umin, vmin), (umax, vmin), (umax, vmax), (umin, vmax))])
-        if np.all(np.isfinite(quad)):
-            out.append(quad)
-    return out
+    quads = (p.corners() for p in plan.stats.planes)
+    return [q for q in quads if np.all(np.isfinite(q))]
 
 
 def _clip_to_box(poly: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ from .geodesy import enu_to_wgs84
 from .limits import MAX_WAYPOINTS, points
 from .scenario import Origin
 
-__all__ = ["Plan", "jsonable", "path_length"]
+__all__ = ["Plan", "PlanStats", "PlaneRecord", "jsonable", "path_length"]
 
 
 def path_length(waypoints: np.ndarray) -> float:
@@ -26,18 +27,172 @@ def path_length(waypoints: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
 
 
+def _vector(value: Any, n: int) -> tuple[float, ...] | None:
+    """``value`` as n finite floats, or None."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if a.shape != (n,) or not np.all(np.isfinite(a)):
+        return None
+    return tuple(float(x) for x in a)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlaneRecord:
+    """A plane a planner chose (or tried), as the picture draws it: the plane through ``origin``
+    spanned by the unit vectors ``axis_u`` (along the base line) and ``axis_v``, over the
+    rectangle ``extent_m`` = (u_min, u_max, v_min, v_max) of the path in it; ``angle_deg`` its
+    rotation about the base line (None when not recorded)."""
+
+    origin: tuple[float, float, float]
+    axis_u: tuple[float, float, float]
+    axis_v: tuple[float, float, float]
+    extent_m: tuple[float, float, float, float]
+    angle_deg: float | None = None
+
+    def corners(self) -> np.ndarray:
+        """The rectangle's corners (4, 3), ENU metres."""
+        o, u, v = (np.asarray(x, dtype=float) for x in (self.origin, self.axis_u, self.axis_v))
+        umin, umax, vmin, vmax = self.extent_m
+        return np.array([o + a * u + b * v for a, b in
+                         ((umin, vmin), (umax, vmin), (umax, vmax), (umin, vmax))])
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"origin": list(self.origin), "axis_u": list(self.axis_u),
+                             "axis_v": list(self.axis_v), "extent_m": list(self.extent_m)}
+        if self.angle_deg is not None:
+            d["angle_deg"] = self.angle_deg
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Any) -> PlaneRecord | None:
+        """The record of a plane entry, or None for one that is not a valid plane (a plan file's
+        stats are informative: a malformed plane is left out of the picture, not an error)."""
+        if not isinstance(d, Mapping):
+            return None
+        parts = [_vector(d.get(k), n) for k, n in
+                 (("origin", 3), ("axis_u", 3), ("axis_v", 3), ("extent_m", 4))]
+        if any(p is None for p in parts):
+            return None
+        angle = d.get("angle_deg")
+        angle = _vector([angle], 1) if angle is not None else None
+        o, u, v, e = parts
+        return cls(origin=o, axis_u=u, axis_v=v, extent_m=e,
+                   angle_deg=None if angle is None else angle[0])
+
+
+#: PlanStats' whole-number fields.
+_COUNTS = ("iterations", "planes_tried", "core_calls", "failed_planes", "pruned_planes",
+           "obstacles")
+#: PlanStats' fields of seconds or metres (None where not measured).
+_MEASURES = ("time_s", "verify_time_s", "min_obstacle_distance_m")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanStats:
+    """What the planner measured, the plan's ``stats`` (in a plan file, its ``"stats"`` object).
+
+    ``iterations`` the planner's steps (BLOVL3D: waypoints moved to; BLOVL: legs); ``planes_tried``
+    planes searched, ``failed_planes`` those without a path, ``pruned_planes`` those given up as
+    unable to win; ``core_calls`` Core or exact searches; ``planes`` the chosen planes, one per
+    iteration (drawn by ``blovl plan --planes``); ``guard`` why the planner took a fallback, if
+    it did; ``time_s`` planning seconds, ``verify_time_s`` the verification's;
+    ``min_obstacle_distance_m`` the closest approach to an obstacle as the verification measured
+    it (infinite when no obstacle is within 1 m beyond the clearance; null in JSON);
+    ``angles_deg``, ``extension`` the configuration used; ``obstacles`` how many there were;
+    ``extra`` anything else a planner or a plan file recorded (kept as it is).
+    """
+
+    iterations: int = 0
+    planes_tried: int = 0
+    core_calls: int = 0
+    failed_planes: int = 0
+    pruned_planes: int = 0
+    planes: tuple[PlaneRecord, ...] = ()
+    guard: str | None = None
+    time_s: float | None = None
+    verify_time_s: float | None = None
+    min_obstacle_distance_m: float = math.inf
+    angles_deg: tuple[float, ...] = ()
+    extension: str = ""
+    obstacles: int = 0
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The JSON object of a plan file (numbers plain, infinity as null)."""
+        d: dict[str, Any] = {k: getattr(self, k) for k in _COUNTS + _MEASURES}
+        d.update({"planes": [p.to_dict() for p in self.planes],
+                  "angles_deg": list(self.angles_deg), "extension": self.extension})
+        if self.guard is not None:
+            d["guard"] = self.guard
+        d.update({k: v for k, v in self.extra.items() if k not in d})
+        return jsonable(d)
+
+    @classmethod
+    def from_dict(cls, d: Any, *, where: str = "plan: stats") -> PlanStats:
+        """Stats from a planner's dict or a plan file's object; a known field of the wrong type
+        is a ScenarioError naming it, malformed planes are left out (see PlaneRecord)."""
+        if isinstance(d, PlanStats):
+            return d
+        if not isinstance(d, Mapping):
+            raise ScenarioError(f"{where} must be an object, got {describe(d)}")
+        d = {str(k): v for k, v in d.items()}
+        kw: dict[str, Any] = {}
+        for k in _COUNTS:
+            if k in d:
+                v = d.pop(k)
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                    raise ScenarioError(f"{where}.{k} must be a whole number, got {describe(v)}")
+                kw[k] = int(v)
+        for k in _MEASURES:
+            if k in d:
+                v = d.pop(k)
+                if v is None:
+                    continue
+                if isinstance(v, bool) or not isinstance(v, (int, float, np.number)):
+                    raise ScenarioError(f"{where}.{k} must be a number, got {describe(v)}")
+                kw[k] = float(v)
+        if "planes" in d:
+            raw = d.pop("planes")
+            if not isinstance(raw, (list, tuple)):
+                raise ScenarioError(f"{where}.planes must be a list, got {describe(raw)}")
+            kw["planes"] = tuple(r for r in map(PlaneRecord.from_dict, raw) if r is not None)
+        if "angles_deg" in d:
+            raw = d.pop("angles_deg")
+            angles = _vector(raw, len(raw)) if isinstance(raw, (list, tuple)) else None
+            if angles is None:
+                raise ScenarioError(f"{where}.angles_deg must be a list of numbers, got "
+                                    f"{describe(raw)}")
+            kw["angles_deg"] = angles
+        for k in ("extension", "guard"):
+            if k in d:
+                v = d.pop(k)
+                if v is None and k == "guard":
+                    continue
+                if not isinstance(v, str):
+                    raise ScenarioError(f"{where}.{k} must be a string, got {describe(v)}")
+                kw[k] = v
+        return cls(**kw, extra=d)
+
+    def replace(self, **changes: Any) -> PlanStats:
+        """A copy with ``changes``."""
+        return dataclasses.replace(self, **changes)
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Plan:
     """A planned path. ``waypoints`` is (N, 3) ENU metres, first the start, last the target.
 
-    ``stats`` holds what the planner measured (iterations, planes tried, time_s, ...).
+    ``stats`` is what the planner measured (:class:`PlanStats`; a mapping of its fields is
+    converted).
     ``origin`` is copied from the scenario so that the plan alone can be turned into a mission.
     Waypoints are within :mod:`planner.limits` (at most ``MAX_WAYPOINTS``).
     """
 
     waypoints: np.ndarray
     planner: str
-    stats: Mapping[str, Any] = field(default_factory=dict)
+    stats: PlanStats = field(default_factory=PlanStats)
     origin: Origin | None = None
     scenario_name: str = ""
     length_m: float = field(init=False)
@@ -52,13 +207,12 @@ class Plan:
         if not isinstance(self.scenario_name, str):
             raise ScenarioError(f"plan: scenario must be a string, got "
                                 f"{describe(self.scenario_name)}")
-        if not isinstance(self.stats, Mapping):
-            raise ScenarioError(f"plan: stats must be an object, got {describe(self.stats)}")
+        stats = PlanStats.from_dict(self.stats)
         if self.origin is not None and not isinstance(self.origin, Origin):
             raise ScenarioError(f"plan: origin must be an Origin, got {describe(self.origin)}")
         w.setflags(write=False)
         object.__setattr__(self, "waypoints", w)
-        object.__setattr__(self, "stats", dict(self.stats))
+        object.__setattr__(self, "stats", stats)
         object.__setattr__(self, "length_m", path_length(w))
 
     def waypoints_wgs84(self) -> np.ndarray:
@@ -78,7 +232,7 @@ class Plan:
         if self.origin is not None:
             d["origin"] = self.origin.to_dict()
             d["waypoints_wgs84"] = self.waypoints_wgs84().tolist()
-        d["stats"] = jsonable(self.stats)
+        d["stats"] = self.stats.to_dict()
         return d
 
     @classmethod

@@ -116,13 +116,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         write_bytes_atomic(plot, png)
     st = result.stats
-    closest = st["min_obstacle_distance_m"]
+    closest = st.min_obstacle_distance_m
     # the verification measures distances up to 1 m beyond the clearance
     closest = (f"closest obstacle {closest:.2f} m" if math.isfinite(closest) else
                f"no obstacle within {scenario.clearance + 1.0:g} m")
     print(f"{result.planner}: {len(result.waypoints)} waypoints, {result.length_m:.1f} m, "
-          f"{st['time_s'] * 1e3:.1f} ms, {st.get('iterations', 0)} iterations, "
-          f"{st.get('planes_tried', 0)} planes; verified, {closest}"
+          f"{st.time_s * 1e3:.1f} ms, {st.iterations} iterations, "
+          f"{st.planes_tried} planes; verified, {closest}"
           + (f"; wrote {out}" if out else "") + (f", {plot}" if plot else ""), file=sys.stdout)
     return 0
 

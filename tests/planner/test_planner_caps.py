@@ -40,7 +40,7 @@ def test_start_equal_to_target_is_a_verified_path_of_no_length(name, point):
     p = plan(s, PlannerConfig(planner=name))
     assert p.waypoints.tolist() == [point, point]
     assert p.length_m == 0.0
-    assert p.stats["iterations"] == 0
+    assert p.stats.iterations == 0
     verify_path(s, p.waypoints)
 
 
@@ -111,7 +111,7 @@ def test_progress_is_reported_from_first_to_last(name):
     assert seen[0].remaining_m == pytest.approx(100.0) and seen[0].iterations == 0
     last = seen[-1]
     assert (last.remaining_m, last.fraction) == (0.0, 1.0)
-    assert last.iterations == p.stats["iterations"]
+    assert last.iterations == p.stats.iterations
     assert [r.elapsed_s for r in seen] == sorted(r.elapsed_s for r in seen)
     assert [r.iterations for r in seen] == sorted(r.iterations for r in seen)
     with pytest.raises(dataclasses.FrozenInstanceError):
