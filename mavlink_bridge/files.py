@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from planner.checks import one_of
-from planner.errors import ScenarioError
+from planner.errors import PlanFileError, ScenarioError
 from planner.geojson import geojson_document, path_from_geojson
 from planner.io import read_json, write_bytes_atomic
 
@@ -540,7 +540,7 @@ def write_geojson(path: str | os.PathLike, plan: Any, *, scenario: Any = None,
     """Write ``planner.geojson.geojson_document(plan, ...)`` to ``path``, atomically."""
     try:
         doc = geojson_document(plan, scenario=scenario, origin=origin)
-    except ScenarioError as exc:  # no origin: an input the bridge cannot export
+    except PlanFileError as exc:  # no origin: an input the bridge cannot export
         raise BridgeInputError(str(exc)) from None
     write_bytes_atomic(path, _dump(doc))
 
@@ -551,7 +551,7 @@ def read_geojson_path(path: str | os.PathLike) -> np.ndarray:
     doc = _load_json(path)
     try:
         return path_from_geojson(doc, where=str(path))
-    except ScenarioError as exc:
+    except PlanFileError as exc:
         raise MissionFileError(str(exc)) from None
 
 

@@ -11,8 +11,11 @@ from . import limits
 from .api import PlanCache, plan, warm_up
 from .config import PAPER_ANGLES_DEG, PLANNERS, PlannerConfig
 from .errors import (
+    ConfigError,
+    InputError,
     NoPathError,
     OutputFileError,
+    PlanFileError,
     PlanningError,
     PlanningLimitError,
     ScenarioError,
@@ -28,12 +31,15 @@ from .scenario import Obstacle, Origin, Scenario
 __all__ = [
     "PAPER_ANGLES_DEG",
     "PLANNERS",
+    "ConfigError",
+    "InputError",
     "NoPathError",
     "Obstacle",
     "Origin",
     "OutputFileError",
     "Plan",
     "PlanCache",
+    "PlanFileError",
     "PlannerConfig",
     "PlanningError",
     "PlanningLimitError",

@@ -3,9 +3,12 @@
 ::
 
     PlanningError                 anything the planner refuses or cannot do
-     +-- ScenarioError            the input (a scenario, plan or file read) is invalid or beyond
-     |                            planner.limits; names the field, the value and the limit
-     +-- OutputFileError          an output path that cannot be written safely (a symlink, a
+     +-- InputError               bad input: names the file or field, the value and the limit
+     |    +-- ScenarioError       a scenario (file or model) is invalid or beyond planner.limits,
+     |    |                       or a file cannot be read as JSON
+     |    +-- ConfigError         a PlannerConfig option is invalid (planner, angles, caps, kernels)
+     |    +-- PlanFileError       a plan (file or model) is invalid, or cannot be exported as asked
+     |    +-- OutputFileError     an output path that cannot be written safely (a symlink, a
      |                            device, a FIFO, a socket, a folder, a missing or unwritable
      |                            folder); names the path and what it is. Nothing was written.
      +-- NoPathError              no collision-free path exists, or the planner could not find one
@@ -14,26 +17,39 @@
      +-- VerificationError        a path failed the independent check (a planner bug when it is
                                   the planner's own path); non-finite arithmetic is a failure too
 
-ScenarioError and OutputFileError are also ValueErrors. OutputFileError is also an OSError, so
-that code which guards a write with ``except OSError`` keeps working (as ``io.UnsupportedOperation``
-is both a ValueError and an OSError); its ``str()`` is the one-line message.
+Every InputError is also a ValueError. OutputFileError is also an OSError, so that code which
+guards a write with ``except OSError`` keeps working (as ``io.UnsupportedOperation`` is both a
+ValueError and an OSError); its ``str()`` is the one-line message.
 """
 
 from __future__ import annotations
 
-__all__ = ["NoPathError", "OutputFileError", "PlanningError", "PlanningLimitError",
-           "ScenarioError", "VerificationError"]
+__all__ = ["ConfigError", "InputError", "NoPathError", "OutputFileError", "PlanFileError",
+           "PlanningError", "PlanningLimitError", "ScenarioError", "VerificationError"]
 
 
 class PlanningError(Exception):
     """Base class of every error the planner raises."""
 
 
-class ScenarioError(PlanningError, ValueError):
+class InputError(PlanningError, ValueError):
+    """Bad input, of one of the kinds below. The message names where, the value and the limit."""
+
+
+class ScenarioError(InputError):
     """The scenario is invalid. The message names the obstacle or field and the offending value."""
 
 
-class OutputFileError(PlanningError, ValueError, OSError):
+class ConfigError(InputError):
+    """A planner option (:class:`planner.PlannerConfig`) is invalid; the message names it."""
+
+
+class PlanFileError(InputError):
+    """A plan (a plan file, its stats, or a path file) is invalid, or cannot be turned into what
+    was asked (GeoJSON of a plan without an origin)."""
+
+
+class OutputFileError(InputError, OSError):
     """An output file cannot be written safely; ``path`` is the file (or folder) at fault.
 
     The message names the path and what it is ("is a symbolic link", "folder ... does not

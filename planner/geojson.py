@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .checks import describe, is_number
-from .errors import ScenarioError
+from .errors import PlanFileError, ScenarioError
 from .geodesy import enu_to_wgs84, wgs84_to_enu
 from .limits import (
     MAX_FOOTPRINT_VERTICES,
@@ -245,7 +245,7 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
     """
     o = origin or getattr(plan, "origin", None) or getattr(scenario, "origin", None)
     if o is None:
-        raise ScenarioError("geojson: the plan has no geographic origin")
+        raise PlanFileError("geojson: the plan has no geographic origin")
     lla = enu_to_wgs84(np.asarray(plan.waypoints, dtype=float), o)
     coords = [[float(lon), float(lat), float(alt)] for lat, lon, alt in lla]
     feats: list[dict] = [
@@ -276,23 +276,23 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
 
 def _obj(v: Any, where: str) -> Mapping:
     if not isinstance(v, Mapping):
-        raise ScenarioError(f"{where}: expected a JSON object, got {type(v).__name__}")
+        raise PlanFileError(f"{where}: expected a JSON object, got {type(v).__name__}")
     return v
 
 
 def _list(v: Any, where: str) -> list:
     if not isinstance(v, list):
-        raise ScenarioError(f"{where}: expected a list, got {type(v).__name__}")
+        raise PlanFileError(f"{where}: expected a list, got {type(v).__name__}")
     return v
 
 
 def _number(v: Any, where: str) -> float:
     if not is_number(v):
-        raise ScenarioError(f"{where}: expected a number, got {describe(v)}")
+        raise PlanFileError(f"{where}: expected a number, got {describe(v)}")
     try:
         return float(v)
     except OverflowError:
-        raise ScenarioError(f"{where}: {str(v)[:20]}... is too large a number") from None
+        raise PlanFileError(f"{where}: {str(v)[:20]}... is too large a number") from None
 
 
 def path_from_geojson(obj: Any, *, where: str = "geojson") -> np.ndarray:
@@ -306,9 +306,9 @@ def path_from_geojson(obj: Any, *, where: str = "geojson") -> np.ndarray:
             rows = []
             for j, c in enumerate(_list(g.get("coordinates"), f"{where}: feature {k}")):
                 if not isinstance(c, list) or len(c) != 3:
-                    raise ScenarioError(f"{where}: feature {k} position {j}: expected "
+                    raise PlanFileError(f"{where}: feature {k} position {j}: expected "
                                         f"[lon, lat, alt], got {describe(c)}")
                 lon, lat, alt = (_number(v, f"{where}: feature {k}") for v in c)
                 rows.append([lat, lon, alt])
             return np.array(rows, dtype=float).reshape(-1, 3)
-    raise ScenarioError(f"{where}: no LineString path feature")
+    raise PlanFileError(f"{where}: no LineString path feature")

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from .checks import describe
-from .errors import OutputFileError, PlanningError, ScenarioError
+from .errors import InputError, OutputFileError, PlanFileError, PlanningError, ScenarioError
 from .geojson import scenario_from_geojson
 from .limits import MAX_FILE_BYTES, MAX_JSON_DEPTH
 from .result import Plan
@@ -120,14 +120,18 @@ def read_json(path: str | os.PathLike) -> Any:
     return data
 
 
-def _load(path: str | os.PathLike, build: Any) -> Any:
-    data = read_json(path)
+def _load(path: str | os.PathLike, build: Any, error: type[InputError]) -> Any:
+    """``build`` of the JSON at ``path``; every failure an ``error`` naming the file."""
+    try:
+        data = read_json(path)
+    except ScenarioError as exc:
+        raise error(str(exc)) from None
     try:
         return build(data)
-    except ScenarioError as exc:
-        raise ScenarioError(f"{Path(path)}: {exc}") from None
+    except InputError as exc:
+        raise error(f"{Path(path)}: {exc}") from None
     except RecursionError:  # a value nested within the depth limit but not by the model
-        raise ScenarioError(f"{Path(path)}: nested too deeply to read") from None
+        raise error(f"{Path(path)}: nested too deeply to read") from None
 
 
 def load_scenario(path: str | os.PathLike, **geojson_overrides: Any) -> Scenario:
@@ -137,12 +141,12 @@ def load_scenario(path: str | os.PathLike, **geojson_overrides: Any) -> Scenario
             return scenario_from_geojson(data, **geojson_overrides)
         return Scenario.from_dict(data)
 
-    return _load(path, build)
+    return _load(path, build, ScenarioError)
 
 
 def load_plan(path: str | os.PathLike) -> Plan:
-    """Load a plan JSON file (as :func:`save_plan` writes it)."""
-    return _load(path, Plan.from_dict)
+    """Load a plan JSON file (as :func:`save_plan` writes it); PlanFileError for anything else."""
+    return _load(path, Plan.from_dict, PlanFileError)
 
 
 # -- output ----------------------------------------------------------------------------------

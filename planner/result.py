@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from .checks import describe
-from .errors import ScenarioError
+from .errors import PlanFileError, ScenarioError
 from .geodesy import enu_to_wgs84
 from .limits import MAX_WAYPOINTS, points
 from .scenario import Origin
@@ -31,7 +31,7 @@ def _vector(value: Any, n: int) -> tuple[float, ...] | None:
     """``value`` as n finite floats, or None."""
     try:
         a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond any float
         return None
     if a.shape != (n,) or not np.all(np.isfinite(a)):
         return None
@@ -132,18 +132,18 @@ class PlanStats:
     @classmethod
     def from_dict(cls, d: Any, *, where: str = "plan: stats") -> PlanStats:
         """Stats from a planner's dict or a plan file's object; a known field of the wrong type
-        is a ScenarioError naming it, malformed planes are left out (see PlaneRecord)."""
+        is a PlanFileError naming it, malformed planes are left out (see PlaneRecord)."""
         if isinstance(d, PlanStats):
             return d
         if not isinstance(d, Mapping):
-            raise ScenarioError(f"{where} must be an object, got {describe(d)}")
+            raise PlanFileError(f"{where} must be an object, got {describe(d)}")
         d = {str(k): v for k, v in d.items()}
         kw: dict[str, Any] = {}
         for k in _COUNTS:
             if k in d:
                 v = d.pop(k)
                 if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                    raise ScenarioError(f"{where}.{k} must be a whole number, got {describe(v)}")
+                    raise PlanFileError(f"{where}.{k} must be a whole number, got {describe(v)}")
                 kw[k] = int(v)
         for k in _MEASURES:
             if k in d:
@@ -151,18 +151,22 @@ class PlanStats:
                 if v is None:
                     continue
                 if isinstance(v, bool) or not isinstance(v, (int, float, np.number)):
-                    raise ScenarioError(f"{where}.{k} must be a number, got {describe(v)}")
-                kw[k] = float(v)
+                    raise PlanFileError(f"{where}.{k} must be a number, got {describe(v)}")
+                try:
+                    kw[k] = float(v)
+                except OverflowError:  # an int beyond any float
+                    raise PlanFileError(f"{where}.{k} must be a number of metres or seconds, "
+                                        f"got {describe(v)}") from None
         if "planes" in d:
             raw = d.pop("planes")
             if not isinstance(raw, (list, tuple)):
-                raise ScenarioError(f"{where}.planes must be a list, got {describe(raw)}")
+                raise PlanFileError(f"{where}.planes must be a list, got {describe(raw)}")
             kw["planes"] = tuple(r for r in map(PlaneRecord.from_dict, raw) if r is not None)
         if "angles_deg" in d:
             raw = d.pop("angles_deg")
             angles = _vector(raw, len(raw)) if isinstance(raw, (list, tuple)) else None
             if angles is None:
-                raise ScenarioError(f"{where}.angles_deg must be a list of numbers, got "
+                raise PlanFileError(f"{where}.angles_deg must be a list of numbers, got "
                                     f"{describe(raw)}")
             kw["angles_deg"] = angles
         for k in ("extension", "guard"):
@@ -171,7 +175,7 @@ class PlanStats:
                 if v is None and k == "guard":
                     continue
                 if not isinstance(v, str):
-                    raise ScenarioError(f"{where}.{k} must be a string, got {describe(v)}")
+                    raise PlanFileError(f"{where}.{k} must be a string, got {describe(v)}")
                 kw[k] = v
         return cls(**kw, extra=d)
 
@@ -198,18 +202,21 @@ class Plan:
     length_m: float = field(init=False)
 
     def __post_init__(self) -> None:
-        w = points(self.waypoints, "plan", "waypoint", dim=3,
-                   max_count=MAX_WAYPOINTS, count_name="MAX_WAYPOINTS")
+        try:
+            w = points(self.waypoints, "plan", "waypoint", dim=3,
+                       max_count=MAX_WAYPOINTS, count_name="MAX_WAYPOINTS")
+        except ScenarioError as exc:  # the limits' message, for a plan
+            raise PlanFileError(str(exc)) from None
         if len(w) < 2:
-            raise ScenarioError(f"plan: waypoints must be at least 2 [x, y, z], got {len(w)}")
+            raise PlanFileError(f"plan: waypoints must be at least 2 [x, y, z], got {len(w)}")
         if not isinstance(self.planner, str):
-            raise ScenarioError(f"plan: planner must be a string, got {describe(self.planner)}")
+            raise PlanFileError(f"plan: planner must be a string, got {describe(self.planner)}")
         if not isinstance(self.scenario_name, str):
-            raise ScenarioError(f"plan: scenario must be a string, got "
+            raise PlanFileError(f"plan: scenario must be a string, got "
                                 f"{describe(self.scenario_name)}")
         stats = PlanStats.from_dict(self.stats)
         if self.origin is not None and not isinstance(self.origin, Origin):
-            raise ScenarioError(f"plan: origin must be an Origin, got {describe(self.origin)}")
+            raise PlanFileError(f"plan: origin must be an Origin, got {describe(self.origin)}")
         w.setflags(write=False)
         object.__setattr__(self, "waypoints", w)
         object.__setattr__(self, "stats", stats)
@@ -219,7 +226,7 @@ class Plan:
         """(N, 3) [lat_deg, lon_deg, alt_rel_m]: the ENU "up" is kept as the altitude above the
         origin (MAVLink frame 6), not the ellipsoidal height of the tangent plane."""
         if self.origin is None:
-            raise ScenarioError("plan: no geographic origin, so no WGS84 waypoints")
+            raise PlanFileError("plan: no geographic origin, so no WGS84 waypoints")
         return enu_to_wgs84(self.waypoints, self.origin)
 
     def to_dict(self) -> dict:
@@ -238,17 +245,20 @@ class Plan:
     @classmethod
     def from_dict(cls, d: Any) -> Plan:
         if not isinstance(d, Mapping):
-            raise ScenarioError(f"plan: expected a JSON object, got {type(d).__name__}")
+            raise PlanFileError(f"plan: expected a JSON object, got {type(d).__name__}")
         for key in ("waypoints", "planner"):
             if key not in d:
-                raise ScenarioError(f"plan: missing field {key!r}")
+                raise PlanFileError(f"plan: missing field {key!r}")
         origin = d.get("origin")
         stats = d.get("stats")
         scenario = d.get("scenario")
+        try:
+            origin = None if origin is None else Origin.from_dict(origin)
+        except ScenarioError as exc:
+            raise PlanFileError(f"plan: {exc}") from None
         return cls(waypoints=d["waypoints"], planner=d["planner"],
                    stats={} if stats is None else stats,
-                   scenario_name="" if scenario is None else scenario,
-                   origin=None if origin is None else Origin.from_dict(origin))
+                   scenario_name="" if scenario is None else scenario, origin=origin)
 
 
 def jsonable(v: Any, *, digits: int | None = None) -> Any:

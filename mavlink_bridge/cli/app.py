@@ -6,7 +6,8 @@ this module builds the parser, configures logging and turns errors into one line
 - 0 success
 - 1 a MAVLink operation failed (BridgeError)
 - 2 bad input: a scenario, plan, flag or file that is invalid, or an output that cannot be
-  written safely (ScenarioError, OutputFileError, BridgeInputError, usage errors)
+  written safely (the planner's InputError: scenario, config, plan file, output path; the
+  bridge's BridgeInputError; usage errors)
 - 3 no path found (NoPathError) or another planning failure
 - 70 a planner bug: the planner produced a path that its own independent verification rejects
   (VerificationError); nothing is written or sent, and the message asks for a report
@@ -19,11 +20,10 @@ import logging
 import sys
 
 from planner.errors import (
+    InputError,
     NoPathError,
-    OutputFileError,
     PlanningError,
     PlanningLimitError,
-    ScenarioError,
     VerificationError,
 )
 
@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, OutputFileError) as exc:
+    except InputError as exc:  # scenario, config, plan file, output path
         print(f"blovl: error: {exc}", file=sys.stderr)
         return 2
     except PlanningLimitError as exc:

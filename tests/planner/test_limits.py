@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner import Obstacle, Origin, Plan, Scenario, ScenarioError, limits
+from planner import Obstacle, Origin, Plan, PlanFileError, Scenario, ScenarioError, limits
 from planner.geojson import scenario_from_geojson
 
 BOX = [[40.0, -10.0], [60.0, -10.0], [60.0, 10.0], [40.0, 10.0]]
@@ -37,8 +37,8 @@ OFFSET = "(planner.limits.MAX_OFFSET_M)"
 ALT = "(planner.limits.MIN_ALT_M, planner.limits.MAX_ALT_M)"
 
 
-def one_line_error(build, d):
-    with pytest.raises(ScenarioError) as err:
+def one_line_error(build, d, error=ScenarioError):
+    with pytest.raises(error) as err:
         build(d)
     msg = str(err.value)
     assert "\n" not in msg and len(msg) < 400, msg
@@ -140,14 +140,14 @@ def test_origin_needs_finite_numbers(field, bad):
     ([[0, 0, 20]], ["at least 2", "got 1"]),
 ])
 def test_plan_waypoints_are_checked(waypoints, words):
-    msg = one_line_error(lambda w: Plan(waypoints=w, planner="x"), waypoints)
+    msg = one_line_error(lambda w: Plan(waypoints=w, planner="x"), waypoints, PlanFileError)
     for w in words:
         assert w in msg, (w, msg)
 
 
 def test_too_many_waypoints_are_refused():
     w = np.zeros((limits.MAX_WAYPOINTS + 1, 3))
-    msg = one_line_error(lambda w: Plan(waypoints=w, planner="x"), w)
+    msg = one_line_error(lambda w: Plan(waypoints=w, planner="x"), w, PlanFileError)
     assert "(planner.limits.MAX_WAYPOINTS)" in msg
 
 

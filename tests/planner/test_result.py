@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import planner
-from planner import Scenario, ScenarioError
+from planner import Scenario
+from planner.errors import PlanFileError
 from planner.result import Plan, PlaneRecord, PlanStats
 
 BOX = [[40.0, -10.0], [60.0, -10.0], [60.0, 10.0], [40.0, 10.0]]
@@ -66,5 +67,5 @@ def test_what_a_plan_file_adds_is_kept_and_malformed_planes_are_left_out():
     ("extension", 3, "a string"),
 ])
 def test_a_known_field_of_the_wrong_type_is_named(field, value, says):
-    with pytest.raises(ScenarioError, match=rf"stats\.{field} must be {says}"):
+    with pytest.raises(PlanFileError, match=rf"stats\.{field} must be {says}"):
         Plan(waypoints=[[0, 0, 0], [1, 0, 0]], planner="x", stats={field: value})
