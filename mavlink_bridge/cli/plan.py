@@ -139,20 +139,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
         results["table2"] = t2
         print(benchmark.format_table2(t2))
     if args.suite in ("manhattan", "all"):
-        from ..bench_city import manhattan_path
+        from ..bench.data import manhattan_path
 
         m = benchmark.city(manhattan_path())
         results["manhattan"] = m
         print(benchmark.format_city(m))
     if args.suite in ("upload", "all"):
-        from ..bench_upload import format_upload_table, run_upload_benchmark
+        from ..bench.upload import format_upload_table, run_upload_benchmark
 
         rows = [run_upload_benchmark(n_items=100, loss=loss, repeats=10, flavour=flavour)
                 for flavour in ("ardupilot", "px4") for loss in (0.0, 0.2)]
         results["upload"] = rows
         print(format_upload_table(rows))
     if args.suite in ("replan", "all"):
-        from ..bench_replan import flights_for_runs, format_replan_table, run_replan_benchmark
+        from ..bench.replan import flights_for_runs, format_replan_table, run_replan_benchmark
 
         r = run_replan_benchmark(flights=flights_for_runs(args.runs),
                                  progress=lambda line: print(line, file=sys.stderr))

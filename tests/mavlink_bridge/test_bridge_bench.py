@@ -8,8 +8,9 @@ import json
 
 import pytest
 
-from mavlink_bridge import bench_replan, cli
-from mavlink_bridge.bench_upload import (
+from mavlink_bridge import cli
+from mavlink_bridge.bench import replan as bench_replan
+from mavlink_bridge.bench.upload import (
     benchmark_mission,
     format_upload_table,
     run_upload_benchmark,

@@ -48,11 +48,11 @@ from planner import ScenarioError
 from planner.geodesy import enu_to_wgs84
 from planner.io import write_json_atomic
 
-from .bench_city import manhattan_path
-from .cli.demo import DEMO_MISSION, free_udp_port, popup_obstacle
-from .director import Director, Event, Exit, Phase
-from .errors import BridgeError, BridgeInputError
-from .fly import Console
+from ..cli.demo import DEMO_MISSION, free_udp_port, popup_obstacle
+from ..director import Director, Event, Exit, Phase
+from ..errors import BridgeError, BridgeInputError
+from ..fly import Console
+from .data import manhattan_path
 
 __all__ = ["SCENARIOS", "TRIGGERS", "flights_for_runs", "format_replan_table",
            "run_replan_benchmark"]
@@ -186,8 +186,8 @@ def _mock_running(cmd: list[str], log_path: Path) -> Iterator[subprocess.Popen]:
 def _fly_once(case: _Case, trigger: str, *, work: Path, speedup: float, wind: str,
               popup_period_s: float, limit_s: float, seed: int) -> dict:
     """One flight of ``case`` with ``trigger``; its exit, replans (all reasons) and duration."""
-    from .cli import build_parser
-    from .cli.fly import Prepared, fly_prepared
+    from ..cli import build_parser
+    from ..cli.fly import Prepared, fly_prepared
 
     port = free_udp_port()
     lat, lon, alt = case.home_lla

@@ -8,7 +8,7 @@ to every datagram in both directions.
 >>> r = run_upload_benchmark(n_items=10, repeats=2)          # doctest: +SKIP
 >>> print(format_upload_table([r]))                          # doctest: +SKIP
 
-Command line: ``python -m mavlink_bridge.bench_upload --loss 0,0.2 --flavour ardupilot,px4``.
+Command line: ``python -m mavlink_bridge.bench.upload --loss 0,0.2 --flavour ardupilot,px4``.
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ import numpy as np
 from planner import Origin, Plan
 from planner.checks import one_of
 
-from .errors import BridgeError, BridgeInputError
-from .link import Identity, open_link, wait_for_autopilot
-from .mission import FLAVOURS, MissionOptions, to_mission_items
-from .session import Session
+from ..errors import BridgeError, BridgeInputError
+from ..link import Identity, open_link, wait_for_autopilot
+from ..mission import FLAVOURS, MissionOptions, to_mission_items
+from ..session import Session
 
 __all__ = ["benchmark_mission", "format_upload_table", "run_upload_benchmark"]
 
@@ -132,7 +132,7 @@ def _floats(text: str) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mavlink_bridge.bench_upload",
+    p = argparse.ArgumentParser(prog="python -m mavlink_bridge.bench.upload",
                                 description="Upload-and-verify benchmark against the mock.")
     p.add_argument("--items", type=int, default=100)
     p.add_argument("--loss", type=_floats, default=[0.0, 0.2], help="e.g. 0,0.2")

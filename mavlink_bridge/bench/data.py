@@ -5,9 +5,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .errors import BridgeInputError
+from ..errors import BridgeInputError
 
-_DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / \
+_DEFAULT = Path(__file__).resolve().parents[2].parent / "shared" / "data" / \
     "osm-manhattan-ues" / "scenario.json"
 
 
