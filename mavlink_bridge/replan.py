@@ -194,7 +194,8 @@ def _config(config: PlannerConfig | None, margin_m: float) -> PlannerConfig:
     base = config or PlannerConfig()
     return PlannerConfig(planner=base.planner, angles_deg=base.angles_deg,
                          extension=base.extension, margin_m=margin_m,
-                         max_iterations=base.max_iterations, max_core_calls=base.max_core_calls)
+                         max_iterations=base.max_iterations, max_core_calls=base.max_core_calls,
+                         kernels=base.kernels)
 
 
 def _margin(world: World, target: np.ndarray, margin_m: float) -> float:

@@ -1,5 +1,21 @@
 """blovl's planner: pure computation from a Scenario to a verified Plan.
 
+No sockets, processes, printing or environment; no module-level mutable state. Modules, bottom up:
+
+- :mod:`planner.errors` (input errors per kind, no path, planner bug), :mod:`planner.limits`
+  (the bounds of every input), :mod:`planner.checks` (the validation helpers the application
+  shares)
+- :mod:`planner.scenario` (the model, exact prism distances), :mod:`planner.geodesy` (ENU <->
+  WGS84, the project's one convention), :mod:`planner.geojson` (GeoJSON in and out),
+  :mod:`planner.io` (scenario and plan files, atomic writes, safe outputs), :mod:`planner.result`
+  (``Plan``, ``PlanStats``), :mod:`planner.generate` (random scenarios)
+- :mod:`planner.frames` (plane frames), :mod:`planner.sections` (inflation, cross-sections),
+  :mod:`planner._kernels` (the 2D geometry: one implementation, compiled by numba or run as
+  Python), :mod:`planner.visibility` (Core, BLOVL and the exact search on a plane)
+- :mod:`planner.planners` (blovl2d, blovl3d, vg2d), :mod:`planner.verify` (the independent path
+  verification), :mod:`planner.free` (the nearest point outside the clearance),
+  :mod:`planner.api` (``plan``, ``PlanCache``, ``warm_up``), :mod:`planner.config` (options)
+
 >>> from planner import Scenario, plan, PlannerConfig
 >>> s = Scenario(start=[0, 0, 20], target=[100, 0, 20])
 >>> p = plan(s, PlannerConfig(planner="blovl3d"))

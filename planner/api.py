@@ -8,18 +8,19 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 
-from .blovl3d import plan_blovl2d, plan_blovl3d, plan_vg2d
+from ._kernels import load as load_kernels
 from .config import PlannerConfig
 from .errors import NoPathError, ScenarioError, VerificationError
 from .limits import MAX_WAYPOINTS, points
+from .planners import plan_blovl2d, plan_blovl3d, plan_vg2d
 from .progress import Budget, Progress
 from .result import Plan
 from .scenario import Obstacle, Scenario, point_prism_distance
 from .sections import Prisms, inflate
 from .verify import verify_path
-from .visibility import RingSet, segments_blocked
+from .visibility import rings_from_coords, segments_blocked
 
-__all__ = ["PlanCache", "plan", "warm_up"]
+__all__ = ["PlanCache", "kernels_backend", "plan", "warm_up"]
 
 _PLANNERS = {"blovl2d": plan_blovl2d, "blovl3d": plan_blovl3d, "vg2d": plan_vg2d}
 
@@ -165,11 +166,24 @@ def plan(scenario: Scenario, config: PlannerConfig | None = None, *,
     return result
 
 
-def warm_up() -> float:
+def kernels_backend(kernels: str = "auto") -> str:
+    """What runs the 2D geometry for ``PlannerConfig.kernels`` = ``kernels`` on this machine:
+    "compiled" or "python" ("auto" is compiled where numba loads). A ConfigError for an unknown
+    backend, or for "compiled" where numba does not load."""
+    return load_kernels(kernels).name
+
+
+def warm_up(*, kernels: str = "auto") -> float:
     """Compile (first run on a machine) or load (later runs) the planner's compiled kernels by
-    planning a small scenario with every planner, so that the next plan is timed without that
-    cost. A long-running process calls this once at start. Returns the seconds it took."""
+    planning a small scenario with every planner and rule, so that the next plan is timed
+    without that cost. A long-running process calls this once at start. Returns the seconds it
+    took.
+
+    ``kernels``: the backend the plans will use (``PlannerConfig.kernels``); with "python" there
+    is nothing to compile, and "compiled" raises a ScenarioError where numba does not load.
+    """
     t0 = time.perf_counter()
+    backend = load_kernels(kernels)
     ell = [(40, 0), (70, 0), (70, 30), (55, 30), (55, 12), (40, 12)]
     obstacles = (Obstacle(id="a", footprint=np.array([(20, -20), (40, -20), (40, 20), (20, 20)],
                                                       dtype=float), base=0.0, top=40.0),
@@ -178,9 +192,11 @@ def warm_up() -> float:
                  Obstacle(id="c", footprint=np.array(ell, dtype=float), base=0.0, top=60.0))
     scenario = Scenario(start=np.array([0.0, 0.0, 10.0]), target=np.array([100.0, 5.0, 20.0]),
                         obstacles=obstacles, clearance=2.0, min_alt=5.0, name="warm-up")
-    for name in ("blovl3d", "blovl2d", "vg2d"):
-        plan(scenario, PlannerConfig(planner=name))
-    # the bulk test of large graphs (not reached by a scenario this small)
-    rings = RingSet.from_coords(obstacles[2].footprint, np.zeros(6, dtype=np.int64))
-    segments_blocked(rings, np.zeros((1, 2)), np.array([[60.0, 20.0]]))
+    for name, extension in (("blovl3d", "touching"), ("blovl3d", "none"),
+                            ("blovl2d", "touching"), ("vg2d", "touching")):
+        plan(scenario, PlannerConfig(planner=name, extension=extension, kernels=kernels))
+    # the bulk visibility test (segments_blocked), which planning does not call
+    rings = rings_from_coords(obstacles[2].footprint, np.zeros(6, dtype=np.int64),
+                              kernels=backend)
+    segments_blocked(rings, np.zeros((1, 2)), np.array([[60.0, 20.0]]), kernels=backend)
     return time.perf_counter() - t0

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import BACKENDS
 from .checks import describe, finite_float, one_of
-from .errors import ScenarioError
+from .errors import ConfigError
 from .limits import MAX_CLEARANCE_M
 
-__all__ = ["EXTENSION_RULES", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig"]
+__all__ = ["EXTENSION_RULES", "KERNEL_BACKENDS", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig",
+           "kernel_backend_from_env"]
 
 #: The rotation angles of the paper's example (section 4).
 PAPER_ANGLES_DEG: tuple[float, ...] = (0.0, 10.0, 30.0, 45.0, 60.0, 120.0, 135.0, 150.0, 170.0)
@@ -22,6 +24,25 @@ PLANNERS = ("blovl2d", "blovl3d", "vg2d")
 #: "touching": obstacles that touch or overlap an obstacle of O_BL, transitively, belong to O_BL;
 #: "none": only the obstacles the base line crosses.
 EXTENSION_RULES = ("touching", "none")
+
+#: What runs the 2D geometry (planner._kernels): "compiled" (numba), "python" (the same functions
+#: uncompiled: no numba needed, much slower), "auto" (compiled where numba loads, else Python).
+KERNEL_BACKENDS = BACKENDS
+
+#: The environment variable that asks for the uncompiled kernels (read by the CLI only, through
+#: kernel_backend_from_env).
+NO_JIT_ENV = "BLOVL_NO_JIT"
+
+
+def kernel_backend_from_env(environ: Mapping[str, str]) -> str:
+    """The ``PlannerConfig.kernels`` an environment asks for: "python" where ``BLOVL_NO_JIT`` is
+    set to anything but "" or "0", else "auto". The planner reads no environment itself: the
+    command line calls this once, with ``os.environ``.
+
+    >>> kernel_backend_from_env({"BLOVL_NO_JIT": "1"}), kernel_backend_from_env({})
+    ('python', 'auto')
+    """
+    return "python" if environ.get(NO_JIT_ENV, "") not in ("", "0") else "auto"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,6 +65,10 @@ class PlannerConfig:
     max_time_s : cap on the planning time, seconds (None: none). The planners look at the clock
         in their loops and raise :class:`planner.PlanningLimitError` naming it once it has
         passed (0 stops at the first look).
+    kernels : what runs the 2D geometry, one of ``KERNEL_BACKENDS``: "auto" (default: compiled
+        by numba where it loads, else plain Python), "compiled" (a ConfigError at planning
+        time where numba does not load) or "python". The backends run the same functions and
+        give the same paths; only the time differs.
     """
 
     planner: str = "blovl3d"
@@ -53,29 +78,31 @@ class PlannerConfig:
     max_iterations: int = 200
     max_core_calls: int = 200
     max_time_s: float | None = None
+    kernels: str = "auto"
 
     def __post_init__(self) -> None:
-        one_of(self.planner, PLANNERS, "planner", "planner")
-        one_of(self.extension, EXTENSION_RULES, "extension", "rule")
+        one_of(self.planner, PLANNERS, "planner", "planner", ConfigError)
+        one_of(self.extension, EXTENSION_RULES, "extension", "rule", ConfigError)
+        one_of(self.kernels, KERNEL_BACKENDS, "kernels", "backend", ConfigError)
         if isinstance(self.angles_deg, (str, bytes)) or not isinstance(self.angles_deg, Iterable):
-            raise ScenarioError(f"angles: expected a sequence of degrees, got "
-                                f"{describe(self.angles_deg)}")
-        angles = tuple(finite_float(a, "angles") for a in self.angles_deg)
+            raise ConfigError(f"angles: expected a sequence of degrees, got "
+                              f"{describe(self.angles_deg)}")
+        angles = tuple(finite_float(a, "angles", ConfigError) for a in self.angles_deg)
         if not angles:
-            raise ScenarioError("angles: at least one angle is needed")
+            raise ConfigError("angles: at least one angle is needed")
         object.__setattr__(self, "angles_deg", angles)
-        margin = finite_float(self.margin_m, "margin_m")
+        margin = finite_float(self.margin_m, "margin_m", ConfigError)
         if not 0.0 <= margin <= MAX_CLEARANCE_M:
-            raise ScenarioError(f"margin_m: must be within 0 to {MAX_CLEARANCE_M:g} m, got "
-                                f"{margin:g}")
+            raise ConfigError(f"margin_m: must be within 0 to {MAX_CLEARANCE_M:g} m, got "
+                              f"{margin:g}")
         object.__setattr__(self, "margin_m", margin)
         for name in ("max_iterations", "max_core_calls"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ScenarioError(f"{name}: must be an integer >= 1, got {describe(v)}")
+                raise ConfigError(f"{name}: must be an integer >= 1, got {describe(v)}")
             object.__setattr__(self, name, int(v))
         if self.max_time_s is not None:
-            t = finite_float(self.max_time_s, "max_time_s")
+            t = finite_float(self.max_time_s, "max_time_s", ConfigError)
             if t < 0:
-                raise ScenarioError(f"max_time_s: must be >= 0 s (or None), got {t:g}")
+                raise ConfigError(f"max_time_s: must be >= 0 s (or None), got {t:g}")
             object.__setattr__(self, "max_time_s", t)

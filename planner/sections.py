@@ -7,24 +7,25 @@ in 3D (a projection along the normal would instead forbid flying above or below 
 
 The cross-section of the prism ``F x [base, top]`` with a non-vertical plane is the part of the
 footprint F where the plane's height lies in [base, top], mapped into the plane's coordinates: the
-footprint clipped to a strip of the ground, then an affine map. A vertical plane cuts each prism in
-rectangles over the chords of F along the plane's ground trace. All prisms are handled at once:
-the heights at every vertex in one numpy expression, convex footprints clipped by a vectorised
-two-line Sutherland-Hodgman pass, non-convex ones by shapely.
+footprint clipped to a strip of the ground, then an affine map. Whole footprints and convex ones
+are cut by the kernel ``oblique_sections`` (:mod:`planner._kernels`: a two-line
+Sutherland-Hodgman pass), non-convex ones that the strip cuts by shapely. A vertical plane cuts
+each prism in rectangles over the chords of F along the plane's ground trace (shapely).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import shapely
 
-from . import _kernels, visibility
+from ._kernels import Kernels, PlaneCut, PrismArrays, RingArrays, kernel_array
 from .frames import PlaneFrame
 from .scenario import Obstacle, counter_clockwise
-from .visibility import RingSet, ring_areas
+from .visibility import ring_areas, ring_polygons, rings_from_coords
 
 __all__ = ["Prisms", "Sections", "cross_sections", "inflate"]
 
@@ -53,6 +54,14 @@ class Prisms:
 
     def __len__(self) -> int:
         return len(self.rings)
+
+    @cached_property
+    def arrays(self) -> PrismArrays:
+        """The prisms as the kernels take them (made once: a plan cuts them in many planes)."""
+        c = kernel_array
+        return PrismArrays(verts=c(self.verts, float), offsets=c(self.offsets, np.int64),
+                           base=c(self.base, float), top=c(self.top, float),
+                           convex=c(self.convex, bool))
 
     @classmethod
     def from_rings(cls, ids: Sequence, rings: Sequence[np.ndarray], base: Sequence[float],
@@ -124,58 +133,15 @@ class Sections:
     """Cross-sections in one plane: ring j of ``rings`` (plane coordinates (u, v), counter-
     clockwise) is a section of prism ``source[j]``; ``polygons`` gives them as shapely polygons."""
 
-    rings: RingSet
+    rings: RingArrays
     source: np.ndarray
 
     @property
     def polygons(self) -> np.ndarray:
-        return self.rings.polygons
+        return ring_polygons(self.rings)
 
     def __len__(self) -> int:
-        return self.rings.n_rings
-
-
-def _clip_convex_strip(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Clip convex polygons (n, K, 2) to the strips lo <= y <= hi, all at once.
-
-    Returns the candidate vertices (n, 3K, 2) and a mask (n, 3K): per edge, its start vertex if it
-    lies in the strip, then its crossings with the two lines in order along the edge.
-    """
-    y = v[..., 1]
-    vn = np.roll(v, -1, axis=1)
-    yn = np.roll(y, -1, axis=1)
-    lo_ = lo[:, None]
-    hi_ = hi[:, None]
-    inside = (y >= lo_) & (y <= hi_)
-    dy = yn - y
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_lo = (lo_ - y) / dy
-        t_hi = (hi_ - y) / dy
-    c_lo = (y - lo_) * (yn - lo_) < 0
-    c_hi = (y - hi_) * (yn - hi_) < 0
-    t_lo = np.where(c_lo, t_lo, np.inf)
-    t_hi = np.where(c_hi, t_hi, np.inf)
-    t1 = np.minimum(t_lo, t_hi)
-    t2 = np.maximum(t_lo, t_hi)
-    m1 = np.isfinite(t1)
-    m2 = np.isfinite(t2)
-    d = vn - v
-    p1 = v + np.where(m1, t1, 0.0)[..., None] * d
-    p2 = v + np.where(m2, t2, 0.0)[..., None] * d
-    n, k = y.shape
-    cand = np.stack([v, p1, p2], axis=2).reshape(n, 3 * k, 2)
-    mask = np.stack([inside, m1, m2], axis=2).reshape(n, 3 * k)
-    return cand, mask
-
-
-def _rows_to_rings(cand: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertices and ring numbers from masked candidate rows; rows with fewer than 3 vertices are
-    dropped. Returns (coords, ring_idx, kept rows)."""
-    counts = mask.sum(axis=1)
-    keep = np.nonzero(counts >= 3)[0]
-    coords = cand[keep][mask[keep]]
-    idx = np.repeat(np.arange(len(keep)), counts[keep])
-    return coords, idx, keep
+        return len(self.rings.rstart)
 
 
 def _polygon_coords(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -188,7 +154,7 @@ def _polygon_coords(polys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Collect:
-    """Gathers section rings from the several code paths into one RingSet."""
+    """Gathers section rings from the several code paths into one set of rings."""
 
     def __init__(self) -> None:
         self.coords: list[np.ndarray] = []
@@ -204,32 +170,34 @@ class _Collect:
         self.src.append(np.asarray(src, dtype=np.int64))
         self.n += len(src)
 
-    def result(self, min_area: float) -> Sections:
+    def result(self, min_area: float, kernels: Kernels) -> Sections:
         if not self.src:
-            return Sections(rings=RingSet.from_coords(np.zeros((0, 2)),
-                                                      np.zeros(0, dtype=np.int64), n_rings=0),
+            return Sections(rings=rings_from_coords(np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
+                                                    n_rings=0, kernels=kernels),
                             source=np.zeros(0, dtype=np.int64))
         coords = np.concatenate(self.coords)
         ring_idx = np.concatenate(self.rings)
         src = np.concatenate(self.src)
-        rs = RingSet.from_coords(coords, ring_idx, n_rings=self.n)
-        area = ring_areas(rs.verts, rs.owner, rs.nxt, rs.n_rings)
-        ok = area > min_area
+        rs = rings_from_coords(coords, ring_idx, n_rings=self.n, kernels=kernels)
+        ok = ring_areas(rs) > min_area
         if not np.all(ok):
-            rs = rs.subset(np.nonzero(ok)[0])
+            rs = kernels.subset_rings(rs, np.nonzero(ok)[0].astype(np.int64))
             src = src[ok]
         return Sections(rings=rs, source=src)
 
 
-def cross_sections(prisms: Prisms, frame: PlaneFrame, *, min_area: float = 1e-9) -> Sections:
-    """The cross-sections of all prisms with the plane of ``frame``, in plane coordinates."""
+def cross_sections(prisms: Prisms, frame: PlaneFrame, *, kernels: Kernels,
+                   min_area: float = 1e-9) -> Sections:
+    """The cross-sections of all prisms with the plane of ``frame``, in plane coordinates;
+    ``kernels`` the backend that cuts them (:func:`planner._kernels.load`). Sections of no more
+    than ``min_area`` square metres are left out."""
     out = _Collect()
     if len(prisms):
         if abs(frame.normal[2]) < _VERTICAL_EPS:
             _vertical_sections(prisms, frame, out)
         else:
-            _oblique_sections(prisms, frame, out)
-    return out.result(min_area)
+            _oblique_sections(prisms, frame, out, kernels)
+    return out.result(min_area, kernels)
 
 
 def _ground_to_plane_matrix(frame: PlaneFrame, g: np.ndarray) -> np.ndarray:
@@ -240,9 +208,9 @@ def _ground_to_plane_matrix(frame: PlaneFrame, g: np.ndarray) -> np.ndarray:
     return m
 
 
-def _oblique_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect) -> None:
+def _oblique_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect, kernels: Kernels) -> None:
     nrm = frame.normal
-    o = frame.origin
+    o = kernel_array(np.asarray(frame.origin), float)
     oxy = o[:2]
     g = -nrm[:2] / nrm[2]  # the plane's height over the ground: z = o_z + g . (xy - o_xy)
     m = _ground_to_plane_matrix(frame, g)
@@ -253,37 +221,10 @@ def _oblique_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect) -> None:
     def to_plane(c: np.ndarray) -> np.ndarray:
         return (c - oxy) @ m
 
-    if _kernels.AVAILABLE and visibility.USE_JIT:
-        coords, ring_idx, src, idx_nonconvex = _kernels.oblique_sections(
-            prisms.verts, prisms.offsets, prisms.base, prisms.top, prisms.convex, o, g, m, rot)
-        out.add(coords, ring_idx, src)
-    else:
-        zv = o[2] + (prisms.verts - oxy) @ g
-        starts = prisms.offsets[:-1]
-        zmin = np.minimum.reduceat(zv, starts)
-        zmax = np.maximum.reduceat(zv, starts)
-        hit = (zmax > prisms.base) & (zmin < prisms.top)
-        full = hit & (zmin >= prisms.base) & (zmax <= prisms.top)
-        partial = hit & ~full
-        idx_full = np.nonzero(full)[0]
-        if len(idx_full):
-            counts = prisms.offsets[idx_full + 1] - prisms.offsets[idx_full]
-            first = np.repeat(prisms.offsets[idx_full] - np.r_[0, np.cumsum(counts)[:-1]], counts)
-            vidx = first + np.arange(counts.sum())
-            out.add(to_plane(prisms.verts[vidx]), np.repeat(np.arange(len(idx_full)), counts),
-                    idx_full)
-        idx_conv = np.nonzero(partial & prisms.convex)[0]
-        nverts = prisms.offsets[idx_conv + 1] - prisms.offsets[idx_conv]
-        # convex footprints, grouped by vertex count, clipped in numpy
-        for k in np.unique(nverts):
-            ii = idx_conv[nverts == k]
-            rows = prisms.verts[prisms.offsets[ii][:, None] + np.arange(k)]  # (n, k, 2) ground
-            qr = (rows - oxy) @ rot
-            cand, mask = _clip_convex_strip(qr, (prisms.base[ii] - o[2]) / gn,
-                                            (prisms.top[ii] - o[2]) / gn)
-            coords, ring_idx, keep = _rows_to_rings(cand, mask)
-            out.add(to_plane(coords @ rot.T + oxy), ring_idx, ii[keep])
-        idx_nonconvex = np.nonzero(partial & ~prisms.convex)[0]
+    cut = kernels.oblique_sections(prisms.arrays, PlaneCut(origin=o, slope=g, to_plane=m,
+                                                           rot=rot))
+    out.add(cut.coords, cut.ring, cut.source)
+    idx_nonconvex = cut.rest
     if len(idx_nonconvex):
         ii = idx_nonconvex
         lo = (prisms.base[ii] - o[2]) / gn

@@ -48,6 +48,7 @@ from planner import ScenarioError
 from planner.geodesy import enu_to_wgs84
 from planner.io import write_json_atomic
 
+from ..cli.args import kernels
 from ..cli.demo import DEMO_MISSION, free_udp_port, popup_obstacle
 from ..director import Director, Event, Exit, Phase
 from ..errors import BridgeError, BridgeInputError
@@ -286,7 +287,7 @@ def run_replan_benchmark(*, scenarios: Sequence[str] = SCENARIOS,
             raise ValueError(f"{what}: {unknown[0]!r} is not one of {known}")
     if flights < 1:
         raise ValueError(f"flights: must be >= 1, got {flights!r}")
-    warm_s = planner.warm_up()
+    warm_s = planner.warm_up(kernels=kernels())
     rows: list[dict] = []
     skipped: list[dict] = []
     k = 0

@@ -83,3 +83,13 @@ def check_outputs(outputs: Sequence[tuple[str, str | None]],
             if _same_file(p, other):
                 raise OutputFileError(f"{flag} and {other_flag} are the same file {path}")
         seen.append((flag, p))
+
+
+def kernels() -> str:
+    """The planner's kernels backend this environment asks for (``BLOVL_NO_JIT=1``: the
+    uncompiled ones), read here, at the command line, and passed to the planner."""
+    import os
+
+    from planner.config import kernel_backend_from_env
+
+    return kernel_backend_from_env(os.environ)

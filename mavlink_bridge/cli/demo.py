@@ -31,7 +31,7 @@ from sitl_mock.track import read_track
 
 from ..director import Director
 from ..errors import BridgeInputError
-from .args import number
+from .args import kernels, number
 
 __all__ = ["DEMO_MISSION", "popup_obstacle", "register", "track_enu"]
 
@@ -167,7 +167,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     obstacles = work / "obstacles.json"
     track = work / "track.jsonl"
     port = free_udp_port()
-    warm_s = planner.warm_up()
+    warm_s = planner.warm_up(kernels=kernels())
     if warm_s > 2.0:
         print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation)")
     mock_cmd = [sys.executable, "-m", "sitl_mock", "--link", f"udpout:127.0.0.1:{port}",

@@ -33,7 +33,7 @@ from ..fly import Console, FlightLog, StateFile, StopFlag, run_flight, scenario_
 from ..mission import ALTITUDE_MODES, MissionOptions
 from ..obstacle_file import ObstacleFile, ObstacleFileError
 from ..replan import DEFAULT_MARGIN_M, Extras, World
-from .args import check_outputs, number
+from .args import check_outputs, kernels, number
 from .link import add_link_args, connect, flavour_for, signing_key
 
 __all__ = ["add_fly_args", "fly_config", "register", "state_dir_default"]
@@ -143,7 +143,7 @@ def fly_config(args: argparse.Namespace) -> FlyConfig:
         acceptance_radius_m=args.acceptance_radius, acceptance_alt_m=args.acceptance_alt,
         home_alt_tolerance_m=args.home_alt_tolerance, home_distance_m=args.home_distance,
         fence=args.fence, inclusion_margin_m=args.inclusion_margin, mission=options,
-        planner=PlannerConfig(planner=args.planner), margin_m=args.margin,
+        planner=PlannerConfig(planner=args.planner, kernels=kernels()), margin_m=args.margin,
         fix_timeout_s=args.fix_timeout, arm_timeout_s=args.arm_timeout,
         position_rate_hz=args.position_rate)
 
@@ -236,7 +236,7 @@ def _summary(director: Director, scenario: Any) -> str:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     prep = Prepared(args)
-    warm_s = planner.warm_up()
+    warm_s = planner.warm_up(kernels=kernels())
     if warm_s > 2.0:
         print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation)",
               file=sys.stderr)

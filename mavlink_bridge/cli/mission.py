@@ -35,7 +35,7 @@ from ..mission import (
 )
 from ..protocol import MISSION_TYPE_NAMES, MissionResult, MissionType
 from ..service import build_bundle, mission_path_enu, upload_parts, verify_against
-from .args import check_outputs, number
+from .args import check_outputs, kernels, number
 from .link import add_link_args, connect, flavour_for
 from .plan import plan_scenario
 
@@ -194,7 +194,8 @@ def _load_source(args: argparse.Namespace) -> tuple[Any, Any, MissionFile | None
                                        f"obstacle")
         return plan, (checks[0][0] if checks else None), None
     scenario = planner.load_scenario(path)
-    config = PlannerConfig(planner=args.planner) if args.planner else PlannerConfig()
+    config = (PlannerConfig(planner=args.planner, kernels=kernels()) if args.planner else
+              PlannerConfig(kernels=kernels()))
     plan = plan_scenario(scenario, config, progress=True)  # verified by the planner
     if args.obstacles:
         verify_against(plan.waypoints, planner.load_scenario(args.obstacles),

@@ -12,7 +12,7 @@ from planner import PlannerConfig
 from planner.config import EXTENSION_RULES
 
 from ..files import file_digest
-from .args import check_outputs, number, number_list
+from .args import check_outputs, kernels, number, number_list
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,7 +63,7 @@ def plan_scenario(scenario: planner.Scenario, config: PlannerConfig, *,
     """planner.plan, after loading the compiled kernels; the first run of an installation
     compiles them, which takes long enough to say so. ``progress``: a live line on a
     terminal while it plans."""
-    warm_s = planner.warm_up()
+    warm_s = planner.warm_up(kernels=config.kernels)
     if warm_s > 2.0:
         print(f"compiled the planner's kernels in {warm_s:.1f} s (once per installation; "
               f"later runs load them)", file=sys.stderr)
@@ -93,7 +93,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     plot = Path(args.plot) if args.plot else None
     scenario = planner.load_scenario(args.scenario)
-    kw = {"planner": args.planner, "extension": args.extension, "max_time_s": args.max_time}
+    kw = {"planner": args.planner, "extension": args.extension, "max_time_s": args.max_time,
+          "kernels": kernels()}
     if args.angles is not None:
         kw["angles_deg"] = args.angles
     if args.max_iterations is not None:
@@ -128,22 +129,26 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from planner import benchmark
+    from ..bench.machine import format_machine, machine_info
 
     check_outputs([("--json", args.json_out)])
     out = Path(args.json_out) if args.json_out else None
-    results: dict = {"machine": benchmark.machine_info()}
-    print(benchmark.format_machine(results["machine"]))
+    results: dict = {"machine": machine_info()}
+    print(format_machine(results["machine"]))
     if args.suite in ("table2", "all"):
-        t2 = benchmark.table2(sizes=args.sizes, runs=args.runs, seed=args.seed, kind=args.kind)
+        from ..bench.table2 import format_table2, table2
+
+        t2 = table2(sizes=args.sizes, runs=args.runs, seed=args.seed, kind=args.kind,
+                    kernels=kernels())
         results["table2"] = t2
-        print(benchmark.format_table2(t2))
+        print(format_table2(t2))
     if args.suite in ("manhattan", "all"):
+        from ..bench.city import city, format_city
         from ..bench.data import manhattan_path
 
-        m = benchmark.city(manhattan_path())
+        m = city(manhattan_path(), kernels=kernels())
         results["manhattan"] = m
-        print(benchmark.format_city(m))
+        print(format_city(m))
     if args.suite in ("upload", "all"):
         from ..bench.upload import format_upload_table, run_upload_benchmark
 

@@ -15,6 +15,7 @@ from planner import (
     Obstacle,
     Origin,
     Plan,
+    PlanFileError,
     PlannerConfig,
     Scenario,
     ScenarioError,
@@ -127,17 +128,17 @@ def test_a_high_point_far_away_reads_back_where_it_was_written():
 def test_the_path_reader_names_what_is_wrong():
     doc = {"type": "FeatureCollection", "features": [
         {"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[8.5, 47.3]]}}]}
-    with pytest.raises(ScenarioError, match=r"f.geojson: feature 0 position 0: expected "
+    with pytest.raises(PlanFileError, match=r"f.geojson: feature 0 position 0: expected "
                                             r"\[lon, lat, alt\]"):
         path_from_geojson(doc, where="f.geojson")
-    with pytest.raises(ScenarioError, match="geojson: no LineString path feature"):
+    with pytest.raises(PlanFileError, match="geojson: no LineString path feature"):
         path_from_geojson({"type": "FeatureCollection", "features": []})
-    with pytest.raises(ScenarioError, match="geojson: features: expected a list"):
+    with pytest.raises(PlanFileError, match="geojson: features: expected a list"):
         path_from_geojson({"type": "FeatureCollection"})
 
 
 def test_a_plan_without_origin_has_no_geojson():
-    with pytest.raises(ScenarioError, match="no geographic origin"):
+    with pytest.raises(PlanFileError, match="no geographic origin"):
         geojson_document(Plan(waypoints=[[0, 0, 10], [10, 0, 10]], planner="x"))
 
 

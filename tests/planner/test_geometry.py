@@ -1,4 +1,5 @@
-"""Frames (BasePlane, Rotate3D), inflation and prism/plane cross-sections."""
+"""Frames (BasePlane, Rotate3D), inflation and prism/plane cross-sections (on both kernels
+backends: the ``kernels`` fixture)."""
 
 from __future__ import annotations
 
@@ -69,16 +70,16 @@ def _box_prisms():
     return inflate([o], 0.0)
 
 
-def test_horizontal_plane_cuts_the_whole_footprint():
-    secs = cross_sections(_box_prisms(), ground_frame(20.0))
+def test_horizontal_plane_cuts_the_whole_footprint(kernels):
+    secs = cross_sections(_box_prisms(), ground_frame(20.0), kernels=kernels)
     assert len(secs) == 1
     assert secs.polygons[0].area == pytest.approx(400.0)
-    assert len(cross_sections(_box_prisms(), ground_frame(60.0))) == 0
+    assert len(cross_sections(_box_prisms(), ground_frame(60.0), kernels=kernels)) == 0
 
 
-def test_vertical_plane_cuts_a_rectangle_of_chord_by_height():
+def test_vertical_plane_cuts_a_rectangle_of_chord_by_height(kernels):
     f = rotate3d(base_plane([0, 0, 20], [100, 0, 20]), 90)
-    secs = cross_sections(_box_prisms(), f)
+    secs = cross_sections(_box_prisms(), f, kernels=kernels)
     assert len(secs) == 1
     # chord 20 m (x from 40 to 60) by height 50 m
     assert secs.polygons[0].area == pytest.approx(20.0 * 50.0)
@@ -87,22 +88,22 @@ def test_vertical_plane_cuts_a_rectangle_of_chord_by_height():
     assert (maxx - minx) == pytest.approx(50.0)
 
 
-def test_tilted_plane_section_area():
-    # plane through the x-axis at z = 20, tilted 45 degrees about it: z = 20 + y.
+def test_tilted_plane_section_area(kernels):
+    # plane through the x-axis at z = 20, tilted 45 degrees about it: z = 20 - y.
     f = rotate3d(base_plane([0, 0, 20], [100, 0, 20]), 45)
     assert f.axis_u[2] > 0
-    secs = cross_sections(_box_prisms(), f)
-    # the plane is inside the box where -20 <= y <= 30, and the footprint spans y in [-10, 10]:
+    secs = cross_sections(_box_prisms(), f, kernels=kernels)
+    # the plane is inside the box where -30 <= y <= 20, and the footprint spans y in [-10, 10]:
     # the section is the whole footprint, stretched by 1/cos(45) along the tilt
     assert secs.polygons[0].area == pytest.approx(400.0 * math.sqrt(2))
     o = Obstacle(id=2, footprint=[[40, -10], [60, -10], [60, 10], [40, 10]], base=0, top=25)
-    secs = cross_sections(inflate([o], 0.0), f)
-    # only y <= 5 is below the top: 20 x 15 m of footprint
+    secs = cross_sections(inflate([o], 0.0), f, kernels=kernels)
+    # only y >= -5 is below the top: 20 x 15 m of footprint
     assert secs.polygons[0].area == pytest.approx(300.0 * math.sqrt(2))
 
 
-def _membership_agrees(prisms: Prisms, frame, rng, n=4000):
-    secs = cross_sections(prisms, frame)
+def _membership_agrees(prisms: Prisms, frame, rng, kernels, n=4000):
+    secs = cross_sections(prisms, frame, kernels=kernels)
     union = shapely.union_all(secs.polygons) if len(secs) else shapely.Polygon()
     uv = rng.uniform(-400, 400, (n, 2))
     p3 = frame.to_global(uv)
@@ -119,7 +120,7 @@ def _membership_agrees(prisms: Prisms, frame, rng, n=4000):
 
 
 @pytest.mark.parametrize("angle", [0, 10, 30, 60, 90, 120, 170])
-def test_sections_match_3d_membership_for_convex_and_non_convex(angle):
+def test_sections_match_3d_membership_for_convex_and_non_convex(angle, kernels):
     rng = np.random.default_rng(angle)
     obstacles = [
         Obstacle(id=1, footprint=[[0, 0], [120, 0], [120, 40], [40, 40], [40, 150], [0, 150]],
@@ -132,4 +133,4 @@ def test_sections_match_3d_membership_for_convex_and_non_convex(angle):
                  base=0, top=200),
     ]
     frame = rotate3d(base_plane([-300, -250, 20], [300, 280, 150]), angle)
-    _membership_agrees(inflate(obstacles, 0.0), frame, rng)
+    _membership_agrees(inflate(obstacles, 0.0), frame, rng, kernels)

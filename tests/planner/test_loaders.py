@@ -1,4 +1,4 @@
-"""Every loader is total: it returns a valid model or raises ScenarioError with one line, never
+"""Every loader is total: it returns a valid model or raises its input error (ScenarioError, PlanFileError) with one line, never
 another exception, whatever the input (hypothesis-generated JSON of any shape, mutated bundled
 missions, files that are too large, too deep, not UTF-8, not JSON)."""
 
@@ -15,7 +15,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import planner.io
-from planner import Origin, Plan, Scenario, ScenarioError, limits, load_plan, load_scenario
+from planner import (
+    Origin,
+    Plan,
+    PlanFileError,
+    Scenario,
+    ScenarioError,
+    limits,
+    load_plan,
+    load_scenario,
+)
 from planner.geojson import scenario_from_geojson
 from planner.io import read_json
 
@@ -129,11 +138,12 @@ def within_limits(model) -> None:
         assert isinstance(origin, Origin) and -90 <= origin.lat_deg <= 90
 
 
-def total(load, arg) -> None:
-    """``load(arg)`` returns a valid model or raises ScenarioError with one line."""
+def total(load, arg, error=ScenarioError) -> None:
+    """``load(arg)`` returns a valid model or raises ``error`` (ScenarioError for scenarios,
+    PlanFileError for plans) with one line."""
     try:
         model = load(arg)
-    except ScenarioError as exc:
+    except error as exc:
         msg = str(exc)
         assert msg and "\n" not in msg and len(msg) < 1000, msg
     else:
@@ -155,7 +165,7 @@ def test_scenario_from_geojson_is_total(doc):
 @SETTINGS
 @given(st.one_of(anything, plan_like))
 def test_plan_from_dict_is_total(doc):
-    total(Plan.from_dict, doc)
+    total(Plan.from_dict, doc, PlanFileError)
 
 
 def _text(doc, data) -> str:
@@ -181,7 +191,7 @@ def test_file_loaders_are_total(tmp_path_factory, doc, data):
     path = tmp_path_factory.getbasetemp() / "doc.json"
     path.write_text(text, encoding="utf-8")
     total(load_scenario, path)
-    total(load_plan, path)
+    total(load_plan, path, PlanFileError)
     try:
         read_json(path)
     except ScenarioError as exc:
@@ -306,7 +316,7 @@ def plan_doc():
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_mutated_plans_load_or_are_refused(plan_doc, data):
-    total(Plan.from_dict, mutate(plan_doc, data))
+    total(Plan.from_dict, mutate(plan_doc, data), PlanFileError)
 
 
 def test_a_valid_plan_file_round_trips(tmp_path, plan_doc):

@@ -91,7 +91,7 @@ def test_paper_angles_find_a_path_no_longer_than_going_around():
     p = plan(s, PlannerConfig(planner="blovl3d"))
     check_plan(s, p)
     assert p.length_m <= around + 1e-6
-    assert p.stats["planes_tried"] >= len(planner.PAPER_ANGLES_DEG)
+    assert p.stats.planes_tried >= len(planner.PAPER_ANGLES_DEG)
 
 
 def test_a_wall_above_max_alt_must_be_passed_around():
@@ -183,7 +183,7 @@ def test_extension_rule_is_switchable():
     for rule in ("touching", "none"):
         p = plan(s, PlannerConfig(planner="blovl3d", extension=rule))
         check_plan(s, p)
-        assert p.stats["extension"] == rule
+        assert p.stats.extension == rule
     with pytest.raises(ScenarioError, match="extension"):
         PlannerConfig(extension="maybe")
 
@@ -248,8 +248,8 @@ def test_manhattan_city(manhattan, name):
 
 @needs_manhattan
 @pytest.mark.slow
-@pytest.mark.skipif(not _kernels.AVAILABLE,
-                    reason="without the compiled kernels the exact city graph takes about 30 s")
+@pytest.mark.skipif(isinstance(_kernels._compiled(), str),
+                    reason="without the compiled kernels the exact city graph takes minutes")
 def test_manhattan_exact_2d_is_no_longer_than_blovl2d(manhattan):
     """vg2d searches the visibility graph among all 1239 footprints (2349 nodes): its path is the
     shortest of the 2D problem, so blovl2d, with the same altitude profile, is never shorter."""

@@ -12,7 +12,8 @@
 Each returns (waypoints (N, 3), stats). Every leg they produce avoids the inflated obstacles by
 construction; :func:`planner.plan` still verifies the whole path independently. Each takes the
 plan's :class:`planner.progress.Budget` and ticks it in its loops (the time cap and the progress
-reports); a cap reached is a :class:`planner.PlanningLimitError` that names it.
+reports); a cap reached is a :class:`planner.PlanningLimitError` that names it. The 2D geometry
+runs on the kernels backend ``config.kernels`` (:func:`planner._kernels.load`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from ._kernels import Kernels
+from ._kernels import load as load_kernels
 from .config import PlannerConfig
 from .errors import NoPathError, PlanningLimitError
 from .frames import PlaneFrame, base_plane, ground_frame, rotate3d
@@ -43,7 +46,8 @@ def _linear_altitude(path2: np.ndarray, z0: float, z1: float) -> np.ndarray:
     return z0 + (z1 - z0) * frac
 
 
-def _walls_world(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> PlaneWorld:
+def _walls_world(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
+                 kernels: Kernels) -> PlaneWorld:
     """Every obstacle that reaches the altitudes the path flies through is a wall.
 
     The 2D path's altitude changes linearly from the start's to the target's, so an obstacle
@@ -64,12 +68,12 @@ def _walls_world(scenario: Scenario, prisms: Prisms, config: PlannerConfig) -> P
                 raise NoPathError(
                     f"{config.planner} treats every obstacle as a wall, and the {label} lies "
                     f"over obstacle {prisms.ids[inside[0]]} (inflated footprint); use blovl3d")
-    return PlaneWorld(prisms.polygons, extension=config.extension)
+    return PlaneWorld(prisms.polygons, extension=config.extension, kernels=kernels)
 
 
 def _two_d(scenario: Scenario, prisms: Prisms, config: PlannerConfig, exact: bool,
            budget: Budget) -> tuple[np.ndarray, dict]:
-    world = _walls_world(scenario, prisms, config)
+    world = _walls_world(scenario, prisms, config, load_kernels(config.kernels))
     s2, t2 = scenario.start[:2].copy(), scenario.target[:2].copy()
     total = float(np.hypot(*(t2 - s2)))
     budget.tick(0, remaining_m=total)
@@ -155,6 +159,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     some, the error is a :class:`planner.PlanningLimitError` naming that cap.
     """
     budget = budget or Budget(config.planner)
+    kernels = load_kernels(config.kernels)
     target = scenario.target
     p = scenario.start
     ps = [p]
@@ -184,9 +189,9 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         for angle in config.angles_deg:
             budget.tick(k)
             frame = rotate3d(base, angle)
-            sections = cross_sections(prisms, frame)
+            sections = cross_sections(prisms, frame, kernels=kernels)
             world = PlaneWorld(sections.rings, node_ok=_altitude_filter(frame, scenario),
-                               extension=config.extension)
+                               extension=config.extension, kernels=kernels)
             planes_tried += 1
             try:
                 lower = path_length(world.core(s2, t2))
