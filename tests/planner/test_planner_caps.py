@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from planner import (
+    ConfigError,
     NoPathError,
     Obstacle,
     PlannerConfig,
     PlanningLimitError,
     Progress,
     Scenario,
-    ScenarioError,
     plan,
 )
 from planner.progress import Budget
@@ -186,7 +186,7 @@ def test_no_cap_and_no_callback_never_looks_at_the_clock():
     ({"angles_deg": 5}, "angles: expected a sequence"),
 ])
 def test_config_values_are_checked(kw, words):
-    with pytest.raises(ScenarioError) as err:
+    with pytest.raises(ConfigError) as err:
         PlannerConfig(**kw)
     assert words in str(err.value)
 

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import planner
 from planner import NoPathError, Obstacle, PlannerConfig, Scenario, ScenarioError, _kernels, plan
+from planner.errors import InputError
 from planner.scenario import point_prism_distance
 from planner.sections import inflate
 from tests.conftest import needs_manhattan
@@ -184,7 +185,7 @@ def test_extension_rule_is_switchable():
         p = plan(s, PlannerConfig(planner="blovl3d", extension=rule))
         check_plan(s, p)
         assert p.stats.extension == rule
-    with pytest.raises(ScenarioError, match="extension"):
+    with pytest.raises(InputError, match="extension"):  # a ConfigError (formerly ScenarioError)
         PlannerConfig(extension="maybe")
 
 
