@@ -18,14 +18,14 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from planner.checks import one_of
+from planner.checks import expect_list, expect_object, one_of
 from planner.errors import PlanFileError, ScenarioError
 from planner.geojson import geojson_document, path_from_geojson
 from planner.io import read_json, write_bytes_atomic
@@ -262,16 +262,12 @@ def _raw_xy(v: float, where: str) -> int:
     return round(v)
 
 
-def _obj(v: Any, where: str) -> dict:
-    if not isinstance(v, dict):
-        raise MissionFileError(f"{where}: expected a JSON object, got {type(v).__name__}")
-    return v
+def _obj(v: Any, where: str) -> Mapping:
+    return expect_object(v, where, MissionFileError)
 
 
 def _list(v: Any, where: str) -> list:
-    if not isinstance(v, list):
-        raise MissionFileError(f"{where}: expected a list, got {type(v).__name__}")
-    return v
+    return expect_list(v, where, MissionFileError)
 
 
 def _latlon(v: Any, where: str) -> tuple[int, int]:

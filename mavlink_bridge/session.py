@@ -324,21 +324,15 @@ class Session:
             mismatch = VerifyMismatch(
                 f"{what}: the mission read back differs in {len(diffs)} place(s): "
                 + "; ".join(diffs[:3]), differences=tuple(diffs))
-            if end_error is not None and end_error.result == MissionResult.ACCEPTED:
-                # It accepted a mission too early, and what it holds is not ours.
-                if not last:
-                    log.warning("%s, and %s; uploading again", end_error, diffs[0])
-                    earlier.append(f"attempt {attempt} failed at {end_error.step}")
-                    continue
-                raise failed(f"{end_error}, and the mission read back differs ({diffs[0]})",
-                             "verify", mismatch) from mismatch
             if end_error is not None:
-                # The vehicle ended the upload with an error and does not hold the mission.
+                # The vehicle ended the upload with an error and does not hold the mission, or
+                # it accepted a mission too early and what it holds is not ours.
+                accepted = end_error.result == MissionResult.ACCEPTED
                 if not last:
                     log.warning("%s, and %s; uploading again", end_error, diffs[0])
                     earlier.append(f"attempt {attempt} failed at {end_error.step}")
                     continue
                 raise failed(f"{end_error}, and the mission read back differs ({diffs[0]})",
-                             "upload", mismatch) from mismatch
+                             "verify" if accepted else "upload", mismatch) from mismatch
             raise failed(str(mismatch), "verify", mismatch) from mismatch
         raise AssertionError("unreachable")

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import math
 import reprlib
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import numpy as np
 
 from .errors import ScenarioError
 
-__all__ = ["describe", "finite_float", "is_number", "one_of"]
+__all__ = ["describe", "expect_list", "expect_object", "finite_float", "is_number", "one_of"]
 
 _REPR = reprlib.Repr()
 _REPR.maxlevel = 3
@@ -79,4 +79,18 @@ def one_of(value: Any, choices: Collection[str], what: str, noun: str,
         ok = False
     if not ok:
         raise error(f"{what}: unknown {noun} {describe(value)}; choose from {', '.join(choices)}")
+    return value
+
+
+def expect_object(value: Any, where: str, error: type[Exception] = ScenarioError) -> Mapping:
+    """``value``, which must be a JSON object (a mapping)."""
+    if not isinstance(value, Mapping):
+        raise error(f"{where}: expected a JSON object, got {type(value).__name__}")
+    return value
+
+
+def expect_list(value: Any, where: str, error: type[Exception] = ScenarioError) -> list:
+    """``value``, which must be a JSON array (a list)."""
+    if not isinstance(value, list):
+        raise error(f"{where}: expected a list, got {type(value).__name__}")
     return value

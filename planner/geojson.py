@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import describe, is_number
+from .checks import describe, expect_list, expect_object, is_number
 from .errors import PlanFileError, ScenarioError
 from .geodesy import enu_to_wgs84, wgs84_to_enu
 from .limits import (
@@ -275,15 +275,11 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
 # -- reading a plan's path --------------------------------------------------------------------
 
 def _obj(v: Any, where: str) -> Mapping:
-    if not isinstance(v, Mapping):
-        raise PlanFileError(f"{where}: expected a JSON object, got {type(v).__name__}")
-    return v
+    return expect_object(v, where, PlanFileError)
 
 
 def _list(v: Any, where: str) -> list:
-    if not isinstance(v, list):
-        raise PlanFileError(f"{where}: expected a list, got {type(v).__name__}")
-    return v
+    return expect_list(v, where, PlanFileError)
 
 
 def _number(v: Any, where: str) -> float:
