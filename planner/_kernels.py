@@ -16,7 +16,11 @@ as loops over scalars, which numba compiles to machine code. The operations (the
   between which a caller looks at the clock);
 - ``core_chain``: Core (Algorithm 1) under the touching rule in one call: O_BL, its nodes, A*;
 - ``oblique_sections``: the cross-sections of prisms with a non-vertical plane (whole footprints
-  and clipped convex ones; :mod:`planner.sections` leaves the rest to shapely).
+  and clipped convex ones; :mod:`planner.sections` leaves the rest to shapely);
+- ``prisms_blocked``: whether 3D segments pass through prisms (the free-space test of the 3D
+  shortening pass, :mod:`planner.taut`, and of the benchmarks' reference and peers);
+- ``taut_solve``: the shortest polyline whose vertices slide along given segments (the bends of
+  a 3D path along the obstacle edges they wrap).
 
 Visibility. A segment is blocked by an obstacle when it enters its interior: it crosses an edge
 properly, passes through a vertex into the interior angle there, or leaves one of its own
@@ -1167,6 +1171,178 @@ def oblique_sections(p, cut):
 # rarely, have none. The slices count the structs' fields: RingArrays 12, Groups 3, PrismArrays
 # 5, PlaneCut 4 (a test checks them against the structs).
 
+@_kernel
+def _deep_in_footprint(verts, lo, hi, px, py, eps):
+    """Whether (px, py) lies inside the footprint of vertices lo..hi-1 (closed ring, even-odd
+    rule) and farther than ``eps`` from its boundary."""
+    inside = False
+    for k in range(lo, hi):
+        f = k + 1 if k + 1 < hi else lo
+        x0 = verts[k, 0]
+        y0 = verts[k, 1]
+        x1 = verts[f, 0]
+        y1 = verts[f, 1]
+        if _point_segment_distance(px, py, x0, y0, x1, y1) <= eps:
+            return False
+        if (y0 > py) != (y1 > py) and px < x0 + (py - y0) * (x1 - x0) / (y1 - y0):
+            inside = not inside
+    return inside
+
+
+@_kernel
+def _enters_footprint(verts, lo, hi, ax, ay, bx, by, eps, ts):
+    """Whether the 2D segment (ax, ay) -> (bx, by) passes through the footprint of vertices
+    lo..hi-1 deeper than ``eps``: the segment is cut wherever it meets the ring (crossings,
+    and the vertices within ``eps`` of it), and each piece between two cuts lies wholly in or
+    out, so testing each piece's midpoint decides. ``ts`` is scratch space of at least
+    2 * (hi - lo) + 2 floats."""
+    dx = bx - ax
+    dy = by - ay
+    l2 = dx * dx + dy * dy
+    if l2 <= eps * eps:
+        return _deep_in_footprint(verts, lo, hi, 0.5 * (ax + bx), 0.5 * (ay + by), eps)
+    n = 0
+    ts[n] = 0.0
+    n += 1
+    ts[n] = 1.0
+    n += 1
+    for k in range(lo, hi):
+        f = k + 1 if k + 1 < hi else lo
+        x0 = verts[k, 0]
+        y0 = verts[k, 1]
+        ex = verts[f, 0] - x0
+        ey = verts[f, 1] - y0
+        # the vertex, where it lies within eps of the segment
+        t = ((x0 - ax) * dx + (y0 - ay) * dy) / l2
+        if 0.0 < t < 1.0 and _point_segment_distance(x0, y0, ax, ay, bx, by) <= eps:
+            ts[n] = t
+            n += 1
+        den = dx * ey - dy * ex
+        if den != 0.0:
+            t = ((x0 - ax) * ey - (y0 - ay) * ex) / den
+            u = ((x0 - ax) * dy - (y0 - ay) * dx) / den
+            if 0.0 < t < 1.0 and 0.0 <= u <= 1.0:
+                ts[n] = t
+                n += 1
+    # insertion sort of the cuts (few; numba's sorts cost seconds to compile)
+    for i in range(1, n):
+        v = ts[i]
+        j = i - 1
+        while j >= 0 and ts[j] > v:
+            ts[j + 1] = ts[j]
+            j -= 1
+        ts[j + 1] = v
+    for i in range(n - 1):
+        if ts[i + 1] - ts[i] <= 0.0:
+            continue
+        m = 0.5 * (ts[i] + ts[i + 1])
+        if _deep_in_footprint(verts, lo, hi, ax + m * dx, ay + m * dy, eps):
+            return True
+    return False
+
+
+@_kernel
+def prisms_blocked(verts, offsets, base, top, pbox, a, b, eps):
+    """Bool (m,): whether the 3D segment a[i] -> b[i] passes through a prism deeper than
+    ``eps``: prism k is the footprint ``verts[offsets[k]:offsets[k + 1]]`` (a simple ring, any
+    orientation) from ``base[k]`` to ``top[k]``, with the bounding box ``pbox[k]`` (xmin, ymin,
+    xmax, ymax). A segment along a face, an edge or over a top is not blocked: the prisms are
+    shrunk by ``eps`` (the slab to [base + eps, top - eps], the footprint to the points farther
+    than ``eps`` from its ring)."""
+    m = len(a)
+    out = np.zeros(m, dtype=np.bool_)
+    most = 2
+    for k in range(len(base)):
+        most = max(most, 2 * (offsets[k + 1] - offsets[k]) + 2)
+    ts = np.zeros(most)
+    for i in range(m):
+        ax = a[i, 0]
+        ay = a[i, 1]
+        az = a[i, 2]
+        dx = b[i, 0] - ax
+        dy = b[i, 1] - ay
+        dz = b[i, 2] - az
+        xlo = min(ax, b[i, 0])
+        xhi = max(ax, b[i, 0])
+        ylo = min(ay, b[i, 1])
+        yhi = max(ay, b[i, 1])
+        zlo = min(az, b[i, 2])
+        zhi = max(az, b[i, 2])
+        for k in range(len(base)):
+            lo = base[k] + eps
+            hi = top[k] - eps
+            if zhi <= lo or zlo >= hi or xhi < pbox[k, 0] or xlo > pbox[k, 2] or \
+                    yhi < pbox[k, 1] or ylo > pbox[k, 3]:
+                continue
+            if dz == 0.0:
+                t0 = 0.0
+                t1 = 1.0
+            else:
+                ta = (lo - az) / dz
+                tb = (hi - az) / dz
+                t0 = max(0.0, min(ta, tb))
+                t1 = min(1.0, max(ta, tb))
+                if t1 <= t0:
+                    continue
+            if _enters_footprint(verts, offsets[k], offsets[k + 1], ax + t0 * dx, ay + t0 * dy,
+                                 ax + t1 * dx, ay + t1 * dy, eps, ts):
+                out[i] = True
+                break
+    return out
+
+
+@_kernel
+def taut_solve(pts, a, d, t, movable, tol, max_sweeps):
+    """Shorten the polyline ``pts`` (n, 3; changed in place) by sliding each movable vertex i
+    along its segment ``a[i] + t[i] * d[i]``, t in [0, 1] (``t`` changed in place), with the
+    others fixed: Gauss-Seidel sweeps of the exact one-dimensional minimum of the two segments
+    at i, until no vertex moves more than ``tol`` metres in a sweep or after ``max_sweeps``.
+
+    The length is a convex function of the t's (a sum of norms of affine maps), so the sweeps
+    converge to its minimum over the box. The minimum for one vertex between fixed neighbours
+    p and q: unfold the two half-planes through the line onto one plane, p at (s_p, r_p) and
+    q at (s_q, -r_q) (along the line, distance from it); the straight line between them meets
+    the line at s_p + (s_q - s_p) r_p / (r_p + r_q). Returns the sweeps made."""
+    n = len(pts)
+    for sweep in range(max_sweeps):
+        worst = 0.0
+        for i in range(1, n - 1):
+            if not movable[i]:
+                continue
+            dx = d[i, 0]
+            dy = d[i, 1]
+            dz = d[i, 2]
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if ln == 0.0:
+                continue
+            ux = dx / ln
+            uy = dy / ln
+            uz = dz / ln
+            px = pts[i - 1, 0] - a[i, 0]
+            py = pts[i - 1, 1] - a[i, 1]
+            pz = pts[i - 1, 2] - a[i, 2]
+            sp = px * ux + py * uy + pz * uz
+            rp = math.sqrt(max(0.0, px * px + py * py + pz * pz - sp * sp))
+            qx = pts[i + 1, 0] - a[i, 0]
+            qy = pts[i + 1, 1] - a[i, 1]
+            qz = pts[i + 1, 2] - a[i, 2]
+            sq = qx * ux + qy * uy + qz * uz
+            rq = math.sqrt(max(0.0, qx * qx + qy * qy + qz * qz - sq * sq))
+            if rp + rq > 0.0:
+                s = sp + (sq - sp) * rp / (rp + rq)
+            else:
+                s = 0.5 * (sp + sq)
+            tn = min(1.0, max(0.0, s / ln))
+            worst = max(worst, abs(tn - t[i]) * ln)
+            t[i] = tn
+            pts[i, 0] = a[i, 0] + tn * dx
+            pts[i, 1] = a[i, 1] + tn * dy
+            pts[i, 2] = a[i, 2] + tn * dz
+        if worst <= tol:
+            return sweep + 1
+    return max_sweeps
+
+
 #: The names of the entry points, in definition order: "_in_" + the operation's name.
 _ENTRIES: list[str] = []
 
@@ -1230,11 +1406,14 @@ class Kernels:
     shortest_path: Callable[..., np.ndarray]
     core_chain: Callable[..., CorePath]
     oblique_sections: Callable[..., SectionCoords]
+    prisms_blocked: Callable[..., np.ndarray]
+    taut_solve: Callable[..., int]
 
 
 _OPERATIONS = ("ring_arrays", "subset_rings", "blocked", "entered", "touch_components",
                "group_index", "group_corners", "search_state", "astar_start", "astar_steps",
-               "shortest_path", "core_chain", "oblique_sections")
+               "shortest_path", "core_chain", "oblique_sections", "prisms_blocked",
+               "taut_solve")
 
 
 def _backend(name: str, cached: bool, namespace: dict) -> Kernels:

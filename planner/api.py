@@ -12,7 +12,7 @@ from ._kernels import load as load_kernels
 from .config import PlannerConfig
 from .errors import NoPathError, ScenarioError, VerificationError
 from .limits import MAX_WAYPOINTS, points
-from .planners import plan_blovl2d, plan_blovl3d, plan_vg2d
+from .planners import plan_blovl2d, plan_blovl3d, plan_taut3d, plan_vg2d
 from .progress import Budget, Progress
 from .result import Plan
 from .scenario import Obstacle, Scenario, point_prism_distance
@@ -22,7 +22,8 @@ from .visibility import rings_from_coords, segments_blocked
 
 __all__ = ["PlanCache", "kernels_backend", "plan", "warm_up"]
 
-_PLANNERS = {"blovl2d": plan_blovl2d, "blovl3d": plan_blovl3d, "vg2d": plan_vg2d}
+_PLANNERS = {"taut3d": plan_taut3d, "blovl2d": plan_blovl2d, "blovl3d": plan_blovl3d,
+             "vg2d": plan_vg2d}
 
 
 def _drop_repeats(w: np.ndarray) -> np.ndarray:

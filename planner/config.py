@@ -18,7 +18,7 @@ __all__ = ["EXTENSION_RULES", "KERNEL_BACKENDS", "PAPER_ANGLES_DEG", "PLANNERS",
 #: The rotation angles of the paper's example (section 4).
 PAPER_ANGLES_DEG: tuple[float, ...] = (0.0, 10.0, 30.0, 45.0, 60.0, 120.0, 135.0, 150.0, 170.0)
 
-PLANNERS = ("blovl2d", "blovl3d", "vg2d")
+PLANNERS = ("taut3d", "blovl2d", "blovl3d", "vg2d")
 
 #: How Core reads the paper's "obstacles on the base line and their extensions":
 #: "touching": obstacles that touch or overlap an obstacle of O_BL, transitively, belong to O_BL;

@@ -267,3 +267,68 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     if guard:
         stats["guard"] = guard
     return np.array(ps), stats
+
+
+def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
+                 angle: float, budget: Budget) -> np.ndarray | None:
+    """The exact shortest path in the plane through start and target rotated by ``angle``
+    about the base line (among all the cross-sections, within the altitude bounds), in 3D; None
+    where the plane has none."""
+    s, t = scenario.start, scenario.target
+    frame = rotate3d(base_plane(s, t), angle)
+    sections = cross_sections(prisms, frame, kernels=kernels)
+    world = PlaneWorld(sections.rings, node_ok=_altitude_filter(frame, scenario),
+                       extension=config.extension, kernels=kernels)
+    try:
+        path2 = world.exact(np.zeros(2), np.array([0.0, float(np.linalg.norm(t - s))]),
+                            tick=lambda: budget.tick(0))
+    except PlanningLimitError:
+        raise
+    except NoPathError:
+        return None
+    w = frame.to_global(path2)
+    w[0], w[-1] = s, t
+    return w
+
+
+def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
+                budget: Budget | None = None) -> tuple[np.ndarray, dict]:
+    """BLOVL3D's path and the exact path of each rotated plane through start and target, each
+    pulled taut in 3D (:func:`planner.taut.pull_taut`); the shortest of them."""
+    from .taut import pull_taut
+
+    budget = budget or Budget(config.planner)
+    kernels = load_kernels(config.kernels)
+    candidates: list[tuple[str, np.ndarray]] = []
+    stats: dict = {}
+    errors: list[str] = []
+    try:
+        w, stats = plan_blovl3d(scenario, prisms, config, budget)
+        candidates.append(("blovl3d", w))
+    except PlanningLimitError as exc:
+        if exc.limit == "max_time_s":
+            raise
+        errors.append(f"blovl3d: {exc}")
+    except NoPathError as exc:
+        errors.append(f"blovl3d: {exc}")
+    for angle in config.angles_deg:
+        budget.tick(0)
+        w = _plane_exact(scenario, prisms, config, kernels, angle, budget)
+        if w is not None:
+            candidates.append((f"plane {angle:g} deg", w))
+    if not candidates:
+        raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
+                          "a path (" + "; ".join(errors) + ")")
+    best = None
+    for name, w in candidates:
+        budget.tick(0)
+        taut = pull_taut(prisms, w, scenario=scenario, kernels=kernels)
+        length = path_length(taut)
+        if best is None or length < best[2] - 1e-9:
+            best = (name, taut, length)
+    name, w, _ = best
+    stats = dict(stats) if stats else {"iterations": 0, "planes_tried": 0, "core_calls": 0,
+                                        "planes": []}
+    stats["candidate"] = name
+    stats["candidates"] = len(candidates)
+    return w, stats

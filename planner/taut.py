@@ -1,0 +1,320 @@
+"""The 3D shortening pass: a path pulled taut around the obstacle edges it wraps.
+
+A shortest path among prisms bends only on their edges: the vertical edges (a footprint vertex,
+from base to top) and the rings of the top and bottom faces. Every bend of a BLOVL3D path lies on
+such an edge (it is a vertex of a cross-section: where the plane cuts a vertical edge, or where
+it cuts the footprint at the height of a top or a base). :func:`pull_taut` keeps each bend on its
+edge and slides it there, all at once, to the shortest polyline through the same sequence of
+edges: the length is a convex function of the positions along the edges, minimised by
+:func:`planner._kernels.taut_solve`. Then it lets a bend that ended at a corner go round it (onto
+the next edge at that corner: from a vertical edge over the top, say), and drops every bend the
+path no longer needs (the straight segment between its neighbours is free). Every move is kept
+only where the segments it changes stay out of every inflated prism
+(:func:`segments_free`) and within the altitude bounds and the climb limits; a bend whose move
+would enter an obstacle stays where it was. So the result is never longer than the path it
+started from, and as free as it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._kernels import Kernels, kernel_array
+from .scenario import Scenario
+from .sections import Prisms
+
+__all__ = ["FREE_EPS_M", "pull_taut", "segments_free", "slopes_ok"]
+
+#: The prisms are shrunk by this much for the free-space test (metres), so that a segment that
+#: runs along a face or over a top, as taut paths do, is free despite rounding. It is far below
+#: the margin by which the prisms are inflated beyond the clearance (PlannerConfig.margin_m).
+FREE_EPS_M = 1e-6
+
+#: Points closer than this to an edge lie on it (metres).
+_ON_EDGE_M = 1e-5
+
+#: The solver stops when no bend moves more than this in a sweep (metres), or after so many
+#: sweeps.
+_SOLVE_TOL_M = 1e-9
+_SOLVE_SWEEPS = np.int64(20000)
+
+#: Rounds of solve, go round corners, drop bends.
+_ROUNDS = 12
+
+# the kinds of edge a bend may slide along
+_FIXED, _VERTICAL, _TOP, _BOTTOM = 0, 1, 2, 3
+
+
+def segments_free(prisms: Prisms, a: np.ndarray, b: np.ndarray, *,
+                  kernels: Kernels) -> np.ndarray:
+    """Bool (m,): whether the 3D segment a[i] -> b[i] stays out of every prism (touching a
+    face, an edge or a top is out; see ``FREE_EPS_M``)."""
+    a = kernel_array(np.asarray(a, dtype=float).reshape(-1, 3), float)
+    b = kernel_array(np.asarray(b, dtype=float).reshape(-1, 3), float)
+    if not len(prisms) or not len(a):
+        return np.ones(len(a), dtype=bool)
+    arr = prisms.arrays
+    box = kernel_array(prisms.bounds, float)
+    return ~kernels.prisms_blocked(arr.verts, arr.offsets, arr.base, arr.top, box, a, b,
+                                   FREE_EPS_M)
+
+
+def slopes_ok(a: np.ndarray, b: np.ndarray, scenario: Scenario) -> np.ndarray:
+    """Bool (m,): whether segment a[i] -> b[i] climbs no steeper than the scenario's
+    ``max_climb_deg`` and descends no steeper than its ``max_descent_deg`` (no limit: True)."""
+    climb = getattr(scenario, "max_climb_deg", None)
+    descent = getattr(scenario, "max_descent_deg", None)
+    ok = np.ones(len(a), dtype=bool)
+    if climb is None and descent is None:
+        return ok
+    dz = b[:, 2] - a[:, 2]
+    h = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+    angle = np.degrees(np.arctan2(np.abs(dz), h))
+    # a little inside the limit, so that the verification's own rounding never fails it
+    if climb is not None:
+        ok &= ~((dz > 0) & (angle > climb - 1e-7))
+    if descent is not None:
+        ok &= ~((dz < 0) & (angle > descent - 1e-7))
+    return ok
+
+
+@dataclass
+class _Edge:
+    """The segment a bend slides along: ``a + t * d`` for t in [0, 1]; ``kind`` one of the
+    kinds above, on prism ``k`` at footprint vertex ``j`` (the edge's start for a ring edge)."""
+
+    kind: int
+    k: int
+    j: int
+    a: np.ndarray
+    d: np.ndarray
+
+
+class _Edges:
+    """The edges of the inflated prisms a bend may lie on, within the altitude bounds."""
+
+    def __init__(self, prisms: Prisms, scenario: Scenario) -> None:
+        self.prisms = prisms
+        self.lo = float(scenario.min_alt)
+        self.hi = math.inf if scenario.max_alt is None else float(scenario.max_alt)
+
+    def ring(self, k: int) -> np.ndarray:
+        return self.prisms.rings[k]
+
+    def vertical(self, k: int, j: int) -> _Edge | None:
+        lo = max(float(self.prisms.base[k]), self.lo)
+        hi = min(float(self.prisms.top[k]), self.hi)
+        if not hi > lo:
+            return None
+        v = self.ring(k)[j]
+        return _Edge(_VERTICAL, k, j, np.array([v[0], v[1], lo]), np.array([0.0, 0.0, hi - lo]))
+
+    def flat(self, kind: int, k: int, j: int) -> _Edge | None:
+        z = float(self.prisms.top[k] if kind == _TOP else self.prisms.base[k])
+        if not self.lo <= z <= self.hi:
+            return None
+        r = self.ring(k)
+        v0, v1 = r[j], r[(j + 1) % len(r)]
+        return _Edge(kind, k, j, np.array([v0[0], v0[1], z]),
+                     np.array([v1[0] - v0[0], v1[1] - v0[1], 0.0]))
+
+    def find(self, p: np.ndarray) -> _Edge | None:
+        """An edge that the point lies on (a vertical edge before a ring edge), or None."""
+        box = self.prisms.bounds
+        tol = _ON_EDGE_M
+        near = np.nonzero((box[:, 0] - tol <= p[0]) & (p[0] <= box[:, 2] + tol)
+                          & (box[:, 1] - tol <= p[1]) & (p[1] <= box[:, 3] + tol)
+                          & (self.prisms.base - tol <= p[2]) & (p[2] <= self.prisms.top + tol))[0]
+        flat: _Edge | None = None
+        for k in near:
+            k = int(k)
+            r = self.ring(k)
+            dv = np.hypot(r[:, 0] - p[0], r[:, 1] - p[1])
+            j = int(np.argmin(dv))
+            if dv[j] <= tol:
+                e = self.vertical(k, j)
+                if e is not None:
+                    return e
+            for kind, z in ((_TOP, self.prisms.top[k]), (_BOTTOM, self.prisms.base[k])):
+                if flat is None and abs(p[2] - z) <= tol:
+                    nxt = np.roll(r, -1, axis=0)
+                    d = nxt - r
+                    l2 = np.einsum("ij,ij->i", d, d)
+                    u = np.clip(np.einsum("ij,ij->i", p[:2] - r, d) / np.where(l2 > 0, l2, 1.0),
+                                0.0, 1.0)
+                    dist = np.hypot(*(r + u[:, None] * d - p[:2]).T)
+                    i = int(np.argmin(dist))
+                    if dist[i] <= tol:
+                        flat = self.flat(kind, k, i)
+        return flat
+
+    def round_corner(self, e: _Edge, at_end: bool) -> list[tuple[_Edge, float]]:
+        """The edges that meet ``e`` at its end (``at_end``) or start, each with the t of the
+        corner on it: where a bend that reached that corner may go on."""
+        n = len(self.ring(e.k))
+        out: list[tuple[_Edge, float]] = []
+        if e.kind == _VERTICAL:
+            top_end = at_end and self.prisms.top[e.k] <= self.hi
+            bottom_end = not at_end and self.prisms.base[e.k] >= self.lo
+            for kind, ok in ((_TOP, top_end), (_BOTTOM, bottom_end)):
+                if ok:
+                    for j, t in (((e.j - 1) % n, 1.0), (e.j, 0.0)):
+                        f = self.flat(kind, e.k, j)
+                        if f is not None:
+                            out.append((f, t))
+        elif e.kind in (_TOP, _BOTTOM):
+            v = (e.j + 1) % n if at_end else e.j
+            vert = self.vertical(e.k, v)
+            if vert is not None:
+                out.append((vert, 1.0 if e.kind == _TOP else 0.0))
+            other = self.flat(e.kind, e.k, v if at_end else (e.j - 1) % n)
+            if other is not None:
+                out.append((other, 0.0 if at_end else 1.0))
+        return out
+
+
+def _one_bend(p: np.ndarray, q: np.ndarray, e: _Edge) -> tuple[float, float]:
+    """The t on ``e`` where |p - x| + |x - q| is least, and that length."""
+    ln = float(np.linalg.norm(e.d))
+    u = e.d / ln
+    sp = float((p - e.a) @ u)
+    sq = float((q - e.a) @ u)
+    rp = float(np.linalg.norm(p - e.a - sp * u))
+    rq = float(np.linalg.norm(q - e.a - sq * u))
+    s = sp + (sq - sp) * rp / (rp + rq) if rp + rq > 0 else 0.5 * (sp + sq)
+    t = min(1.0, max(0.0, s / ln))
+    x = e.a + t * e.d
+    return t, float(np.linalg.norm(x - p) + np.linalg.norm(q - x))
+
+
+class _Taut:
+    """The state of one shortening: the path, and for each vertex its edge and t."""
+
+    def __init__(self, path: np.ndarray, prisms: Prisms, scenario: Scenario,
+                 kernels: Kernels) -> None:
+        self.prisms = prisms
+        self.scenario = scenario
+        self.kernels = kernels
+        self.edges = _Edges(prisms, scenario)
+        self.pts = np.array(path, dtype=float)
+        self.edge: list[_Edge | None] = [None] + [self.edges.find(p) for p in self.pts[1:-1]] \
+            + [None]
+        self.t = np.zeros(len(self.pts))
+        for i, e in enumerate(self.edge):
+            if e is not None:
+                ln2 = float(e.d @ e.d)
+                self.t[i] = min(1.0, max(0.0, float((self.pts[i] - e.a) @ e.d) / ln2))
+                # the bend exactly on its edge (it was within _ON_EDGE_M of it)
+                self.pts[i] = e.a + self.t[i] * e.d
+
+    def ok(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Bool per segment: free of the prisms, within the altitude bounds, the climb limits."""
+        good = slopes_ok(a, b, self.scenario)
+        z = np.concatenate([a[:, 2], b[:, 2]])
+        lo = self.scenario.min_alt - 1e-9
+        hi = math.inf if self.scenario.max_alt is None else self.scenario.max_alt + 1e-9
+        inside = (z >= lo) & (z <= hi)
+        good &= inside[:len(a)] & inside[len(a):]
+        todo = np.nonzero(good)[0]
+        if len(todo):
+            good[todo] = segments_free(self.prisms, a[todo], b[todo], kernels=self.kernels)
+        return good
+
+    def solve(self) -> bool:
+        """Slide the bends to the shortest polyline through their edges, keeping the old place
+        of every bend next to a segment that would not be free. Whether anything moved."""
+        n = len(self.pts)
+        if n <= 2:
+            return False
+        movable = np.array([e is not None for e in self.edge])
+        a = np.zeros((n, 3))
+        d = np.zeros((n, 3))
+        for i, e in enumerate(self.edge):
+            if e is not None:
+                a[i], d[i] = e.a, e.d
+        old_pts, old_t = self.pts.copy(), self.t.copy()
+        moved = False
+        for _ in range(n):
+            pts = old_pts.copy()
+            t = old_t.copy()
+            self.kernels.taut_solve(pts, a, d, t, movable, _SOLVE_TOL_M, _SOLVE_SWEEPS)
+            good = self.ok(pts[:-1], pts[1:])
+            if np.all(good):
+                moved = bool(np.any(np.abs(pts - old_pts) > 1e-9))
+                self.pts, self.t = pts, t
+                break
+            # freeze the bends at both ends of every segment that is not free, and solve again
+            bad = np.nonzero(~good)[0]
+            before = int(movable.sum())
+            movable[bad] = False
+            movable[bad + 1] = False
+            movable[0] = movable[-1] = False
+            if int(movable.sum()) == before:
+                break
+        return moved
+
+    def go_round(self) -> bool:
+        """Let each bend that reached the end of its edge go on along an edge at that corner,
+        where that shortens the path. Whether any did."""
+        changed = False
+        for i in range(1, len(self.pts) - 1):
+            e = self.edge[i]
+            if e is None or 1e-12 < self.t[i] < 1.0 - 1e-12:
+                continue
+            p, q = self.pts[i - 1], self.pts[i + 1]
+            here = float(np.linalg.norm(self.pts[i] - p) + np.linalg.norm(q - self.pts[i]))
+            best = None
+            for f, _t_corner in self.edges.round_corner(e, at_end=self.t[i] >= 0.5):
+                t, length = _one_bend(p, q, f)
+                if length < here - 1e-9 and (best is None or length < best[2]):
+                    best = (f, t, length)
+            if best is None:
+                continue
+            f, t, _ = best
+            x = f.a + t * f.d
+            if np.all(self.ok(np.stack([p, x]), np.stack([x, q]))):
+                self.edge[i], self.t[i], self.pts[i] = f, t, x
+                changed = True
+        return changed
+
+    def drop(self) -> bool:
+        """Drop the bends the path does not need: where the straight segment between the two
+        neighbours is free (no two neighbours at once). Whether any was dropped."""
+        dropped = False
+        while len(self.pts) > 2:
+            i = np.arange(1, len(self.pts) - 1)
+            good = self.ok(self.pts[i - 1], self.pts[i + 1])
+            take: list[int] = []
+            for j in i[good]:
+                if not take or j > take[-1] + 1:
+                    take.append(int(j))
+            if not take:
+                break
+            keep = np.ones(len(self.pts), dtype=bool)
+            keep[take] = False
+            self.pts = self.pts[keep]
+            self.t = self.t[keep]
+            self.edge = [e for e, k in zip(self.edge, keep) if k]
+            dropped = True
+        return dropped
+
+
+def pull_taut(prisms: Prisms, path: np.ndarray, *, scenario: Scenario,
+              kernels: Kernels) -> np.ndarray:
+    """The path shortened by sliding its bends along the edges of the (inflated) prisms they
+    lie on, going round corners and dropping bends it no longer needs (see the module
+    docstring). The first and last points stay; a bend on no edge stays where it is (it may
+    still be dropped). Every segment of the result is free of the prisms, within the altitude
+    bounds and the climb limits where the input's were; it is never longer than the input."""
+    state = _Taut(np.asarray(path, dtype=float), prisms, scenario, kernels)
+    state.drop()
+    for _ in range(_ROUNDS):
+        moved = state.solve()
+        rounded = state.go_round()
+        dropped = state.drop()
+        if not (moved or rounded or dropped):
+            break
+    return state.pts
