@@ -4,18 +4,22 @@ The paper (section 4, Table 2) plans among 50..200 random rectangular obstacles 
 from (26.48, 18.29, 20) to (959.76, 960.92, 150). :func:`random_scenario` makes such scenarios and
 harder kinds (``KINDS``):
 
-========  =================================================  ======================  =======
-kind      footprints                                         tops (m)                max_alt
-========  =================================================  ======================  =======
-paper     axis-aligned rectangles, sides 10..80 m            10..200                 300
-rotated   rectangles turned 5..85 degrees, sides 10..80 m    10..200                 300
-convex    hulls of 5..10 random points, 30..120 m across     10..200                 300
-city      one building per lot of a square street grid       10..60 (65 %),          300
-          (streets a quarter of the pitch, 85 % of the lots  60..150 (25 %),
-          built), a quarter of them L-shaped (non-convex)    160..400 (10 %)
-walls2d   axis-aligned rectangles, sides 10..80 m            max_alt + clearance     200
-                                                             + 10..100
-========  =================================================  ======================  =======
+=========  =================================================  ======================  =======
+kind       footprints                                         tops (m)                max_alt
+=========  =================================================  ======================  =======
+paper      axis-aligned rectangles, sides 10..80 m            10..200                 300
+rotated    rectangles turned 5..85 degrees, sides 10..80 m    10..200                 300
+convex     hulls of 5..10 random points, 30..120 m across     10..200                 300
+nonconvex  L, U and T shapes (a third each) in a box of       10..200                 300
+           sides 20..100 m, turned 0..360 degrees, cut
+           deep enough to be clearly non-convex (area at
+           most 92 % of the convex hull's)
+city       one building per lot of a square street grid       10..60 (65 %),          300
+           (streets a quarter of the pitch, 85 % of the lots  60..150 (25 %),
+           built), a quarter of them L-shaped (non-convex)    160..400 (10 %)
+walls2d    axis-aligned rectangles, sides 10..80 m            max_alt + clearance     200
+                                                              + 10..100
+=========  =================================================  ======================  =======
 
 Sizes and tops are drawn uniformly in the ranges shown (``size_m`` and ``height_m`` change them).
 Every obstacle stands on the ground (``base`` 0). Obstacles may overlap. None comes closer than
@@ -23,7 +27,7 @@ Every obstacle stands on the ground (``base`` 0). Obstacles may overlap. None co
 the 2D planner, for which every obstacle is a wall, can plan them too): such an obstacle is drawn
 again.
 Coordinates are rounded to 1 cm, so that files are short and read well; the kinds' properties
-(rectangles, convexity) hold for the rounded vertices.
+(rectangles, convexity, the L, U and T shapes) hold for the rounded vertices.
 
 >>> s = random_scenario(150, seed=3)
 >>> s.name, len(s.obstacles), s.start.tolist(), s.min_alt, s.max_alt
@@ -50,7 +54,7 @@ from .scenario import Obstacle, Origin, Scenario
 __all__ = ["KINDS", "PAPER_AREA_M", "PAPER_START", "PAPER_TARGET", "random_scenario"]
 
 #: The kinds of :func:`random_scenario`.
-KINDS: tuple[str, ...] = ("paper", "rotated", "convex", "city", "walls2d")
+KINDS: tuple[str, ...] = ("paper", "rotated", "convex", "nonconvex", "city", "walls2d")
 
 #: The endpoints and the side of the square area of the paper's example (section 4).
 PAPER_START: tuple[float, float, float] = (26.48, 18.29, 20.0)
@@ -60,6 +64,14 @@ PAPER_AREA_M = 1000.0
 _MAX_REDRAWS = 200  # rounds of redrawing obstacles too close to an endpoint before giving up
 _RECT_TURN_DEG = (5.0, 85.0)  # turns of the rotated kind: never within 5 degrees of the axes
 _CONVEX_POINTS = (5, 10)  # random points per convex hull
+# The nonconvex kind's arms, as fractions of the box they are drawn in (see _nonconvex_polygons):
+# wide enough to be arms (at least 3 m in a 20 m box), cut deep enough to be clearly non-convex.
+_L_ARM = (0.25, 0.6)  # both arms of an L, of the box's width and height
+_U_SIDE = (0.2, 0.35)  # each side arm of a U, of the box's width
+_U_BASE = (0.25, 0.5)  # the bar joining them, of the box's height
+_T_BAR = (0.25, 0.5)  # the bar of a T, of the box's height
+_T_STEM = (0.25, 0.5)  # the stem of a T, of the box's width
+_T_MARGIN = 0.15  # at least this much of the box's width on either side of the stem
 _CITY_STREET_FRACTION = 0.25  # street width as a fraction of the block pitch
 _CITY_FILL = 0.85  # share of the city's lots that hold a building; the rest are open squares
 _CITY_L_SHARE = 0.25
@@ -83,6 +95,7 @@ _KINDS = MappingProxyType({
     "paper": _Kind(size_m=(10.0, 80.0), height_m=(10.0, 200.0), max_alt=300.0),
     "rotated": _Kind(size_m=(10.0, 80.0), height_m=(10.0, 200.0), max_alt=300.0),
     "convex": _Kind(size_m=(30.0, 120.0), height_m=(10.0, 200.0), max_alt=300.0),
+    "nonconvex": _Kind(size_m=(20.0, 100.0), height_m=(10.0, 200.0), max_alt=300.0),
     "city": _Kind(size_m=None, height_m=None, max_alt=300.0),
     "walls2d": _Kind(size_m=(10.0, 80.0), height_m=None, max_alt=200.0),
 })
@@ -114,8 +127,9 @@ def random_scenario(
     seed : seed of ``numpy.random.default_rng`` (>= 0).
     kind : one of ``KINDS`` (see the module's table).
     clearance : the scenario's clearance, metres (>= 0).
-    size_m : (min, max) side of the rectangles, or width across of the convex polygons, metres;
-        None: the kind's default. Not for ``city``, whose blocks follow from ``n`` and the area.
+    size_m : (min, max) side of the rectangles, width across of the convex polygons, or side of
+        the box of the L, U and T shapes, metres; None: the kind's default. Not for ``city``,
+        whose blocks follow from ``n`` and the area.
     height_m : (min, max) of the uniform random tops, metres; None: the kind's default. Not for
         ``city`` (its own height bands) and ``walls2d`` (tops follow max_alt).
     min_alt, max_alt : altitude bounds of the path, metres; ``max_alt`` None: the kind's default
@@ -174,7 +188,7 @@ def random_scenario(
         footprints, tops = _city(n, rng, area=area, ends=ends, keep=keep)
     else:
         make = {"paper": _rectangles, "walls2d": _rectangles, "rotated": _rotated_rectangles,
-                "convex": _convex_polygons}[kind]
+                "convex": _convex_polygons, "nonconvex": _nonconvex_polygons}[kind]
 
         def draw(m: int) -> tuple[list[np.ndarray], np.ndarray]:
             fps = make(m, rng, size=size, area=area)
@@ -303,6 +317,60 @@ def _convex_polygons(m: int, rng: np.random.Generator, *, size: tuple[float, flo
             hexagon = (centre[i] + radius[i] * np.column_stack([np.cos(a), np.sin(a)])).round(2)
             h = shapely.convex_hull(shapely.multipoints(hexagon))
         out.append(np.asarray(h.exterior.coords)[:-1])
+    return out
+
+
+def _nonconvex_polygons(m: int, rng: np.random.Generator, *, size: tuple[float, float],
+                        area: float) -> list[np.ndarray]:
+    """m L-, U- or T-shaped footprints (a third each), in boxes of sides drawn from ``size``,
+    turned 0..360 degrees and placed in the area.
+
+    In a box [0, w] x [0, h] (u, v as fractions of w and h):
+
+    - L: the box without its corner above u = a, v = b (a, b in ``_L_ARM``): 6 vertices, one
+      reflex; at least 16 % of the box is cut, so its area is at most 92 % of its hull's.
+    - U: two side arms of widths ``_U_SIDE`` on a bar of height ``_U_BASE``: 8 vertices, two
+      reflex ones joined by the bottom edge of the notch (adjacent on the ring).
+    - T: a bar of height ``_T_BAR`` across the top on a stem of width ``_T_STEM``, at least
+      ``_T_MARGIN`` from either side: 8 vertices, two reflex ones with the stem's two bottom
+      corners between them.
+    """
+    w = rng.uniform(size[0], size[1], m)
+    h = rng.uniform(size[0], size[1], m)
+    shape = rng.integers(0, 3, m)  # 0 L, 1 U, 2 T
+    p = rng.uniform(0.0, 1.0, (m, 3))  # each shape's proportions, scaled to its ranges below
+    turn = np.radians(rng.uniform(0.0, 360.0, m))
+
+    def within(r: tuple[float, float], x: np.ndarray) -> np.ndarray:
+        return r[0] + (r[1] - r[0]) * x
+
+    shapes = []
+    for i in range(m):
+        if shape[i] == 0:
+            a, b = within(_L_ARM, p[i, 0]), within(_L_ARM, p[i, 1])
+            uv = [(0, 0), (1, 0), (1, b), (a, b), (a, 1), (0, 1)]
+        elif shape[i] == 1:
+            left, right = within(_U_SIDE, p[i, 0]), within(_U_SIDE, p[i, 1])
+            b = within(_U_BASE, p[i, 2])
+            uv = [(0, 0), (1, 0), (1, 1), (1 - right, 1), (1 - right, b), (left, b), (left, 1),
+                  (0, 1)]
+        else:
+            stem = within(_T_STEM, p[i, 0])
+            left = within((_T_MARGIN, 1.0 - _T_MARGIN - stem), p[i, 1])
+            bar = 1.0 - within(_T_BAR, p[i, 2])
+            uv = [(left, 0), (left + stem, 0), (left + stem, bar), (1, bar), (1, 1), (0, 1),
+                  (0, bar), (left, bar)]
+        box = np.array(uv, dtype=float) * np.array([w[i], h[i]])
+        box -= 0.5 * np.array([w[i], h[i]])  # turned about the box's centre
+        c, s = math.cos(turn[i]), math.sin(turn[i])
+        shapes.append(box @ np.array([[c, s], [-s, c]]))
+    # _place takes shapes of one vertex count at a time; the draws keep their order
+    out: list[np.ndarray] = [np.zeros((0, 2))] * m
+    for k in (6, 8):
+        idx = [i for i in range(m) if len(shapes[i]) == k]
+        if idx:
+            for i, fp in zip(idx, _place(np.stack([shapes[i] for i in idx]), rng, area)):
+                out[i] = fp
     return out
 
 

@@ -99,11 +99,11 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
     ``top``/``base`` properties in metres (holes are ignored: a courtyard is not flyable).
     Point features with property ``role`` = ``"start"`` or ``"target"`` give those points as
     [lon, lat, alt above the origin]. LineStrings (a path, as in an exported plan) are skipped.
-    Scenario fields (``name``, ``clearance``, ``min_alt``,
-    ``max_alt``, ``origin``) may be given in the collection's top-level ``properties`` member and
-    are overridden by keyword arguments. Positions are converted to ENU around ``origin``
-    (:func:`planner.geodesy.wgs84_to_enu`, footprints at up 0); without one, around the mean of
-    the obstacle vertices at altitude 0.
+    Scenario fields (``name``, ``clearance``, ``min_alt``, ``max_alt``, ``max_climb_deg``,
+    ``max_descent_deg``, ``origin``) may be given in the collection's top-level ``properties``
+    member and are overridden by keyword arguments. Positions are converted to ENU around
+    ``origin`` (:func:`planner.geodesy.wgs84_to_enu`, footprints at up 0); without one, around
+    the mean of the obstacle vertices at altitude 0.
 
     Every position is checked (numbers, latitudes and longitudes in range, at most
     ``MAX_FOOTPRINT_VERTICES`` per ring and ``MAX_OBSTACLES`` polygons) before geodesy, and the
@@ -216,6 +216,8 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
         clearance=props.get("clearance", DEFAULT_CLEARANCE),
         min_alt=props.get("min_alt", DEFAULT_MIN_ALT),
         max_alt=props.get("max_alt"),
+        max_climb_deg=props.get("max_climb_deg"),
+        max_descent_deg=props.get("max_descent_deg"),
         obstacles=tuple(obstacles),
     )
 
@@ -236,7 +238,7 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
     ----------
     plan : a :class:`planner.Plan` (``waypoints`` (N, 3) ENU metres, ``origin``).
     scenario : its :class:`planner.Scenario`, whose obstacles and fields (name, clearance,
-        min_alt, max_alt) are written too.
+        min_alt, max_alt, max_climb_deg, max_descent_deg) are written too.
     origin : overrides ``plan.origin`` (then ``scenario.origin``).
 
     The start/target points and obstacles use the conventions of :func:`scenario_from_geojson`
@@ -262,8 +264,9 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
                              "origin": {"lat": o.lat_deg, "lon": o.lon_deg, "alt": o.alt_m}}
     if scenario is not None:
         props.update(name=scenario.name, clearance=scenario.clearance, min_alt=scenario.min_alt)
-        if scenario.max_alt is not None:
-            props["max_alt"] = scenario.max_alt
+        for key in ("max_alt", "max_climb_deg", "max_descent_deg"):
+            if getattr(scenario, key, None) is not None:
+                props[key] = getattr(scenario, key)
         for ob in scenario.obstacles:
             feats.append({"type": "Feature",
                           "properties": {"id": ob.id, "base": ob.base, "top": ob.top},

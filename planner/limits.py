@@ -18,6 +18,8 @@ limit                       what it bounds
 ``MIN_ALT_M``/``MAX_ALT_M`` -1000 m to 20 000 m: z, ``base``, ``top``, ``min_alt``, ``max_alt``,
                             the origin's ``alt``, waypoints' z
 ``MAX_CLEARANCE_M``         1000 m: ``clearance`` is within 0 to 1000 m
+``MAX_SLOPE_DEG``           90 degrees: ``max_climb_deg`` and ``max_descent_deg`` are above 0
+                            and at most 90 degrees (90 allows a vertical climb)
 ``LAT_RANGE_DEG``           latitudes within -90 to 90 degrees (origin, GeoJSON positions)
 ``LON_RANGE_DEG``           longitudes within -180 to 180 degrees
 ``MAX_OBSTACLES``           100 000 obstacles in a scenario (a GeoJSON MultiPolygon's parts
@@ -61,6 +63,7 @@ __all__ = [
     "MAX_JSON_DEPTH",
     "MAX_OBSTACLES",
     "MAX_OFFSET_M",
+    "MAX_SLOPE_DEG",
     "MAX_WAYPOINTS",
     "MIN_ALT_M",
     "altitude_m",
@@ -70,6 +73,7 @@ __all__ = [
     "longitude_deg",
     "offset_m",
     "points",
+    "slope_deg",
 ]
 
 #: Largest |x| and |y| (east, north) of any point, metres from the origin.
@@ -80,6 +84,8 @@ MIN_ALT_M = -1_000.0
 MAX_ALT_M = 20_000.0
 #: Largest clearance, metres (the smallest is 0).
 MAX_CLEARANCE_M = 1_000.0
+#: Steepest climb or descent limit, degrees above the horizontal (a limit must be above 0).
+MAX_SLOPE_DEG = 90.0
 #: Latitudes, degrees.
 LAT_RANGE_DEG = (-90.0, 90.0)
 #: Longitudes, degrees.
@@ -122,6 +128,24 @@ def clearance_m(value: Any, what: str = "clearance") -> float:
     if not 0.0 <= v <= MAX_CLEARANCE_M:
         raise ScenarioError(f"{what} {v:g} m is outside 0 to {MAX_CLEARANCE_M:g} m "
                             f"(planner.limits.MAX_CLEARANCE_M)")
+    return v
+
+
+def slope_deg(value: Any, what: str) -> float:
+    """``value`` as a finite float above 0 and at most ``MAX_SLOPE_DEG`` (a climb or descent
+    limit, degrees above the horizontal).
+
+    >>> slope_deg(30, "max_climb_deg")
+    30.0
+    >>> slope_deg(0, "max_climb_deg")
+    Traceback (most recent call last):
+    ...
+    planner.errors.ScenarioError: max_climb_deg 0 degrees is outside the slope limits above 0 up to 90 degrees (planner.limits.MAX_SLOPE_DEG)
+    """
+    v = finite_float(value, what)
+    if not 0.0 < v <= MAX_SLOPE_DEG:
+        raise ScenarioError(f"{what} {v:g} degrees is outside the slope limits above 0 up to "
+                            f"{MAX_SLOPE_DEG:g} degrees (planner.limits.MAX_SLOPE_DEG)")
     return v
 
 

@@ -32,6 +32,7 @@ from .limits import (
     longitude_deg,
     offset_m,
     points,
+    slope_deg,
 )
 
 __all__ = ["DEFAULT_CLEARANCE", "DEFAULT_MIN_ALT", "Obstacle", "Origin", "Scenario"]
@@ -217,8 +218,17 @@ class Scenario:
     """A planning problem in local ENU metres.
 
     ``clearance`` is the distance the path keeps from every obstacle; ``min_alt``/``max_alt``
-    bound its altitude (``max_alt`` None: no upper bound). Every value is within
+    bound its altitude (``max_alt`` None: no upper bound). ``max_climb_deg`` and
+    ``max_descent_deg`` bound the angle of every segment above and below the horizontal,
+    degrees in (0, 90] (None: no limit; each applies on its own). Every value is within
     :mod:`planner.limits` (at most ``MAX_OBSTACLES`` obstacles).
+
+    A climb limit that the start and the target cannot meet at all (a target above the start
+    with no room to climb to it) is not an input error: the planner says that no path exists.
+
+    >>> s = Scenario(start=[0, 0, 20], target=[100, 0, 40], max_climb_deg=30)
+    >>> s.max_climb_deg, s.max_descent_deg, s.to_dict()["max_climb_deg"]
+    (30.0, None, 30.0)
     """
 
     start: np.ndarray
@@ -227,6 +237,8 @@ class Scenario:
     clearance: float = DEFAULT_CLEARANCE
     min_alt: float = DEFAULT_MIN_ALT
     max_alt: float | None = None
+    max_climb_deg: float | None = None
+    max_descent_deg: float | None = None
     name: str = "scenario"
     origin: Origin | None = None
 
@@ -238,6 +250,10 @@ class Scenario:
         max_alt = None if self.max_alt is None else altitude_m(self.max_alt, "max_alt")
         if max_alt is not None and max_alt <= min_alt:
             raise ScenarioError(f"max_alt: {max_alt:g} must be above min_alt {min_alt:g}")
+        climb = None if self.max_climb_deg is None else slope_deg(self.max_climb_deg,
+                                                                   "max_climb_deg")
+        descent = None if self.max_descent_deg is None else slope_deg(self.max_descent_deg,
+                                                                       "max_descent_deg")
         if not isinstance(self.name, str):
             raise ScenarioError(f"name: expected a string, got {describe(self.name)}")
         if self.origin is not None and not isinstance(self.origin, Origin):
@@ -284,6 +300,8 @@ class Scenario:
         object.__setattr__(self, "clearance", clearance)
         object.__setattr__(self, "min_alt", min_alt)
         object.__setattr__(self, "max_alt", max_alt)
+        object.__setattr__(self, "max_climb_deg", climb)
+        object.__setattr__(self, "max_descent_deg", descent)
         object.__setattr__(self, "obstacles", obstacles)
 
     # -- dict / JSON form (ARCHITECTURE.md) ---------------------------------------------------
@@ -309,10 +327,14 @@ class Scenario:
             clearance=d.get("clearance", DEFAULT_CLEARANCE),
             min_alt=d.get("min_alt", DEFAULT_MIN_ALT),
             max_alt=d.get("max_alt"),
+            max_climb_deg=d.get("max_climb_deg"),
+            max_descent_deg=d.get("max_descent_deg"),
             obstacles=tuple(Obstacle.from_dict(o, i) for i, o in enumerate(obs)),
         )
 
     def to_dict(self) -> dict:
+        """The scenario as the JSON object :meth:`from_dict` reads; the optional fields
+        (``origin``, ``max_alt``, ``max_climb_deg``, ``max_descent_deg``) only when set."""
         d: dict[str, Any] = {"name": self.name}
         if self.origin is not None:
             d["origin"] = self.origin.to_dict()
@@ -322,6 +344,10 @@ class Scenario:
         d["min_alt"] = self.min_alt
         if self.max_alt is not None:
             d["max_alt"] = self.max_alt
+        if self.max_climb_deg is not None:
+            d["max_climb_deg"] = self.max_climb_deg
+        if self.max_descent_deg is not None:
+            d["max_descent_deg"] = self.max_descent_deg
         d["obstacles"] = [o.to_dict() for o in self.obstacles]
         return d
 
@@ -329,6 +355,7 @@ class Scenario:
         """A copy with some fields changed (validated again)."""
         fields = {"start": self.start, "target": self.target, "obstacles": self.obstacles,
                   "clearance": self.clearance, "min_alt": self.min_alt, "max_alt": self.max_alt,
+                  "max_climb_deg": self.max_climb_deg, "max_descent_deg": self.max_descent_deg,
                   "name": self.name, "origin": self.origin}
         fields.update(changes)
         return Scenario(**fields)

@@ -10,6 +10,11 @@ the vertical edges): the distance to a planar face is affine along S, so an inte
 on the face's boundary. Candidate (segment, prism) pairs come from an STRtree; the segment-edge
 distances are computed for all candidate pairs at once.
 
+The climb and descent limits of a scenario (``max_climb_deg``, ``max_descent_deg``) are checked
+per segment by :func:`check_slopes`, the one rule a planner shares: a segment's angle is
+atan2(dz, horizontal length), 90 degrees for a vertical one, and may exceed its limit by
+``SLOPE_TOL_DEG`` at most.
+
 The check cannot be fooled by its own arithmetic: the inputs must be finite (coordinates within
 ``MAX_COORD_M``, where float64 keeps the distances exact to well below ``TOL_M``), every
 overflow, invalid operation or division by zero in the computation raises, and every distance it
@@ -19,6 +24,7 @@ check cannot measure is a path that fails, never one that passes.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,15 +33,19 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .checks import describe, is_number
+from .checks import describe, finite_float, is_number
 from .errors import VerificationError
+from .limits import MAX_SLOPE_DEG
 from .scenario import Obstacle, Scenario
 
-__all__ = ["MAX_COORD_M", "TOL_M", "VerificationReport", "check_segments",
-           "segment_segment_distance", "verify_path"]
+__all__ = ["MAX_COORD_M", "SLOPE_TOL_DEG", "TOL_M", "VerificationReport", "check_segments",
+           "check_slopes", "segment_segment_distance", "segment_slopes_deg", "verify_path"]
 
 #: Numerical tolerance of the checks, metres.
 TOL_M = 1e-6
+
+#: Numerical tolerance of the climb and descent limits, degrees.
+SLOPE_TOL_DEG = 1e-6
 
 #: Largest |coordinate| of a path the check measures, metres (10 000 km; the planner's inputs are
 #: within planner.limits, far inside). Beyond it a segment's length times float64's epsilon
@@ -45,13 +55,17 @@ MAX_COORD_M = 1e7
 
 @dataclass(frozen=True, kw_only=True)
 class VerificationReport:
-    """What the check measured: the smallest obstacle distance and which obstacle it was."""
+    """What the check measured: the smallest obstacle distance and which obstacle it was, the
+    altitudes, and the steepest climb and descent of a segment (degrees above and below the
+    horizontal, both >= 0; 0 when no segment climbs or descends)."""
 
     segments: int
     min_distance_m: float
     closest_obstacle: object
     min_alt_m: float
     max_alt_m: float
+    max_climb_deg_seen: float = 0.0
+    max_descent_deg_seen: float = 0.0
 
 
 def segment_segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray,
@@ -94,6 +108,87 @@ def segment_segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray,
         u = np.clip(np.einsum("ij,ij->i", p - o, dd) / np.where(len2 > eps, len2, 1.0), 0.0, 1.0)
         best = np.minimum(best, np.linalg.norm(o + dd * u[:, None] - p, axis=1))
     return best
+
+
+def segment_slopes_deg(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Angles (K,) of the segments starts[k] -> ends[k] above the horizontal, degrees.
+
+    atan2(dz, horizontal length): positive when the segment climbs, negative when it descends,
+    +-90 for a vertical segment, 0 for a level one or a point.
+
+    >>> segment_slopes_deg(np.zeros((2, 3)), np.array([[10.0, 0, 10], [0, 0, -5]]))
+    array([ 45., -90.])
+    """
+    d = np.asarray(ends, dtype=float) - np.asarray(starts, dtype=float)
+    return np.degrees(np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])))
+
+
+def _slope_limit(value: Any, what: str) -> float | None:
+    """A climb or descent limit as a float in (0, MAX_SLOPE_DEG], or None; else
+    VerificationError."""
+    if value is None:
+        return None
+    v = finite_float(value, what, VerificationError)
+    if not 0.0 < v <= MAX_SLOPE_DEG:
+        raise VerificationError(f"{what} {v:g} degrees is outside the slope limits above 0 up "
+                                f"to {MAX_SLOPE_DEG:g} degrees")
+    return v
+
+
+def check_slopes(waypoints: Any, max_climb_deg: float | None = None,
+                 max_descent_deg: float | None = None) -> tuple[float, float]:
+    """Check the climb and descent angle of every segment of a 3D polyline.
+
+    A segment that climbs (dz > 0) may be at most ``max_climb_deg`` above the horizontal, one
+    that descends (dz < 0) at most ``max_descent_deg`` below it, each up to ``SLOPE_TOL_DEG``
+    (angles of :func:`segment_slopes_deg`; a vertical segment is 90 degrees). None: no limit.
+
+    Parameters
+    ----------
+    waypoints : (N >= 2, 3) ENU metres.
+    max_climb_deg, max_descent_deg : the limits, degrees in (0, 90], or None.
+
+    Returns
+    -------
+    (steepest climb, steepest descent) measured, degrees >= 0 (0 when no segment climbs or
+    descends).
+
+    Raises
+    ------
+    VerificationError
+        naming the first segment beyond its limit, its endpoints, its angle and the limit; also
+        when the path or a limit is not valid.
+
+    Examples
+    --------
+    >>> check_slopes([[0, 0, 0], [10, 0, 10], [20, 0, 5]], max_climb_deg=60)
+    (45.0, 26.56505117707799)
+    >>> check_slopes([[0, 0, 0], [10, 0, 0], [20, 0, 10]], max_climb_deg=30)
+    Traceback (most recent call last):
+    ...
+    planner.errors.VerificationError: segment 1 [10.0, 0.0, 0.0] -> [20.0, 0.0, 10.0] climbs at 45.0000 degrees, steeper than max_climb_deg 30 degrees
+    """
+    w = _path_array(waypoints)
+    climb = _slope_limit(max_climb_deg, "max_climb_deg")
+    descent = _slope_limit(max_descent_deg, "max_descent_deg")
+    a, b = w[:-1], w[1:]
+    angle = segment_slopes_deg(a, b)
+    dz = b[:, 2] - a[:, 2]
+    bad = np.zeros(len(angle), dtype=bool)
+    if climb is not None:
+        bad |= (dz > 0.0) & (angle > climb + SLOPE_TOL_DEG)
+    if descent is not None:
+        bad |= (dz < 0.0) & (-angle > descent + SLOPE_TOL_DEG)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        verb, key, limit = (("climbs", "max_climb_deg", climb) if dz[i] > 0.0
+                            else ("descends", "max_descent_deg", descent))
+        raise VerificationError(
+            f"segment {i} {a[i].round(3).tolist()} -> {b[i].round(3).tolist()} {verb} at "
+            f"{abs(angle[i]):.4f} degrees, steeper than {key} {limit:g} degrees")
+    up = angle[dz > 0.0]
+    down = angle[dz < 0.0]
+    return (float(up.max()) if len(up) else 0.0, float(-down.min()) if len(down) else 0.0)
 
 
 def _meets_prisms(a: np.ndarray, b: np.ndarray, polys: np.ndarray, base: np.ndarray,
@@ -154,10 +249,12 @@ def _path_array(waypoints: Any) -> np.ndarray:
 
 
 def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport:
-    """Check a path: endpoints, altitude bounds, and the clearance to every obstacle.
+    """Check a path: endpoints, altitude bounds, the climb and descent limits
+    (:func:`check_slopes`), and the clearance to every obstacle.
 
-    Raises VerificationError naming the segment, the obstacle and the distance on failure, and
-    when the path or a distance is not finite (the check never passes what it cannot measure).
+    Raises VerificationError naming the segment, the obstacle and the distance (or the angle and
+    the limit) on failure, and when the path or a distance is not finite (the check never passes
+    what it cannot measure).
     """
     w = _path_array(waypoints)
     if not np.array_equal(w[0], scenario.start):
@@ -175,10 +272,12 @@ def verify_path(scenario: Scenario, waypoints: np.ndarray) -> VerificationReport
     if scenario.max_alt is not None and z[i_hi] > scenario.max_alt + TOL_M:
         raise VerificationError(f"waypoint {i_hi} at altitude {z[i_hi]:.3f} m is above max_alt "
                                 f"{scenario.max_alt:g} m")
+    climb, descent = check_slopes(w, scenario.max_climb_deg, scenario.max_descent_deg)
     report = check_segments(w, scenario.obstacles, scenario.clearance)
     return VerificationReport(segments=report.segments, min_distance_m=report.min_distance_m,
                               closest_obstacle=report.closest_obstacle,
-                              min_alt_m=float(z.min()), max_alt_m=float(z.max()))
+                              min_alt_m=float(z.min()), max_alt_m=float(z.max()),
+                              max_climb_deg_seen=climb, max_descent_deg_seen=descent)
 
 
 def check_segments(waypoints: np.ndarray, obstacles: Sequence[Obstacle],
@@ -189,7 +288,7 @@ def check_segments(waypoints: np.ndarray, obstacles: Sequence[Obstacle],
     Raises VerificationError naming the segment, the obstacle and the distance on failure, and
     when the path, the clearance, an obstacle or a measured distance is not finite, or the
     arithmetic overflowed; ``min_distance_m`` is measured up to ``clearance`` + 1 m (inf beyond:
-    no obstacle that near).
+    no obstacle that near). The steepest climb and descent are measured, not checked.
     """
     w = _path_array(waypoints)
     if not is_number(clearance):
@@ -216,10 +315,12 @@ def check_segments(waypoints: np.ndarray, obstacles: Sequence[Obstacle],
                 f"{float(top[k])!r}); the path cannot be verified against it")
     try:
         with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
-            return _check_segments(w, obstacles, polys, base, top, c)
+            report = _check_segments(w, obstacles, polys, base, top, c)
     except FloatingPointError as exc:
         raise VerificationError(f"the distance computation overflowed or was undefined "
                                 f"({exc}); the path cannot be verified") from None
+    climb, descent = check_slopes(w)
+    return dataclasses.replace(report, max_climb_deg_seen=climb, max_descent_deg_seen=descent)
 
 
 def _check_segments(w: np.ndarray, obstacles: tuple[Obstacle, ...], polys: np.ndarray,

@@ -4,6 +4,7 @@
 
     blovl scenario random --n 150 --seed 3 --out missions/paper-150-seed3.json
     blovl scenario random --n 75 --seed 7 --origin 47.397742,8.545594,488 --out zurich.json
+    blovl scenario random --n 60 --seed 1 --kind nonconvex --out nonconvex-60.json
     blovl scenario show missions/paper-150-seed3.json
 """
 
@@ -54,7 +55,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--seed", type=number(int, at_least=0), required=True,
                    help="random seed (integer >= 0)")
     r.add_argument("--kind", choices=KINDS, default="paper",
-                   help="obstacle kind (default: %(default)s)")
+                   help="obstacle kind, see planner.generate (nonconvex: L, U and T shapes; "
+                        "default: %(default)s)")
     r.add_argument("--clearance", type=number(float, at_least=0), default=5.0, metavar="M",
                    help="distance the path must keep from obstacles, m (default: %(default)s)")
     r.add_argument("--origin", type=_origin, default=None, metavar="LAT,LON[,ALT]",
@@ -99,9 +101,13 @@ def summary(scenario: Scenario) -> str:
     if scenario.origin is not None:
         o = scenario.origin
         lines.append(f"origin:     {o.lat_deg:.7f}, {o.lon_deg:.7f}, {o.alt_m:g} m")
+    slopes = [f"{what} <= {limit:g} deg" for what, limit in
+              (("climb", scenario.max_climb_deg), ("descent", scenario.max_descent_deg))
+              if limit is not None]
     lines += [f"start:      {pt(scenario.start)}",
               f"target:     {pt(scenario.target)}",
-              f"clearance:  {scenario.clearance:g} m; altitude {alt}"]
+              f"clearance:  {scenario.clearance:g} m; altitude {alt}"
+              + "".join(f"; {s}" for s in slopes)]
     obs = scenario.obstacles
     if not obs:
         lines.append("obstacles:  0")
