@@ -153,6 +153,14 @@ class FlyConfig:
     position_rate_hz: float = 10.0
     initial_latency_s: float = 0.3
 
+    @property
+    def plan_margin_m(self) -> float:
+        """The margin beyond the clearance of every path planned in flight: ``margin_m``, and
+        at least what a vehicle cuts off a corner when it turns for the next waypoint as soon
+        as it is within the acceptance radius and height of one (up to the hypotenuse of the
+        two: the distance from the corner to the chord it flies instead)."""
+        return max(self.margin_m, math.hypot(self.acceptance_radius_m, self.acceptance_alt_m))
+
     def __post_init__(self) -> None:
         if self.on_no_path not in SAFE_ACTIONS:
             raise ValueError(f"on_no_path: {self.on_no_path!r} is not one of {SAFE_ACTIONS}")
@@ -586,7 +594,7 @@ class Director:
         t0 = self.perf()
         try:
             fp = initial_path(self.world, home_enu=home, config=self.cfg.planner,
-                              margin_m=self.cfg.margin_m)
+                              margin_m=self.cfg.plan_margin_m)
         except NoPathError as exc:
             self._finish(Exit.NO_PATH, f"no path from home to the target: {exc}", now_s)
             return None
@@ -870,10 +878,10 @@ class Director:
             if self.goal == "home":
                 fp = path_home(self.world, start, home_enu=self.vs.home_enu,
                                altitude_m=float(self.home_above[2]), config=self.cfg.planner,
-                               margin_m=self.cfg.margin_m)
+                               margin_m=self.cfg.plan_margin_m)
             else:
                 fp = path_from(self.world, start, config=self.cfg.planner,
-                               margin_m=self.cfg.margin_m)
+                               margin_m=self.cfg.plan_margin_m)
         except (NoPathError, VerificationError) as exc:
             return self._no_path(f"no path: {exc} (replanning because {detail})", now_s)
         plan_s = self.perf() - t0
@@ -1008,7 +1016,7 @@ class Director:
         self.world = self.world.with_target(self.home_above)
         try:
             fp = path_home(self.world, vs.position_enu, home_enu=home, altitude_m=alt,
-                           config=self.cfg.planner, margin_m=self.cfg.margin_m)
+                           config=self.cfg.planner, margin_m=self.cfg.plan_margin_m)
         except (NoPathError, VerificationError) as exc:
             return self._command_safe("hold", f"{why}, but there is no path home ({exc})",
                                       Exit.NO_PATH, now_s)

@@ -126,10 +126,9 @@ class World:
     def scenario_for(self, start: Sequence[float], target: Sequence[float]) -> Scenario:
         """A scenario from ``start`` to ``target`` with every obstacle; ScenarioError when an
         endpoint is within the clearance or out of the altitude bounds."""
-        s = self.scenario
-        return Scenario(start=np.asarray(start, dtype=float), target=np.asarray(target, dtype=float),
-                        obstacles=self.obstacles, clearance=s.clearance, min_alt=s.min_alt,
-                        max_alt=s.max_alt, name=s.name, origin=s.origin)
+        return self.scenario.replace(start=np.asarray(start, dtype=float),
+                                     target=np.asarray(target, dtype=float),
+                                     obstacles=self.obstacles)
 
     def distance_m(self, point: Sequence[float]) -> tuple[float, object]:
         """Distance from ``point`` to the nearest obstacle and its id (inf, None: none)."""

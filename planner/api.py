@@ -17,6 +17,7 @@ from .progress import Budget, Progress
 from .result import Plan
 from .scenario import Obstacle, Scenario, point_prism_distance
 from .sections import Prisms, inflate
+from .taut import slopes_ok
 from .verify import verify_path
 from .visibility import rings_from_coords, segments_blocked
 
@@ -54,6 +55,25 @@ def _endpoints_outside(scenario: Scenario, prisms: Prisms, config: PlannerConfig
                 f"the outline the planner keeps clear of (the clearance plus "
                 f"{config.margin_m:g} m, corners mitred out to twice that): move it further "
                 f"from the obstacle, or lower the clearance")
+
+
+#: The planners that plan for the scenario's climb limits (the others may break them).
+_HONOUR_SLOPES = ("taut3d",)
+
+
+def _within_slope_limits(scenario: Scenario, config: PlannerConfig, w: np.ndarray) -> None:
+    """A planner that does not plan for the climb limits may still find a path within them;
+    where its path breaks them, that is no path from it (not a bug): say which planner does."""
+    if config.planner in _HONOUR_SLOPES or (scenario.max_climb_deg is None
+                                            and scenario.max_descent_deg is None):
+        return
+    ok = slopes_ok(w[:-1], w[1:], scenario)
+    if not np.all(ok):
+        i = int(np.nonzero(~ok)[0][0])
+        raise NoPathError(
+            f"{config.planner} does not plan for the climb limits, and its path breaks them at "
+            f"segment {i} {np.round(w[i], 2).tolist()} -> {np.round(w[i + 1], 2).tolist()}; "
+            f"{', '.join(_HONOUR_SLOPES)} plans within them")
 
 
 class PlanCache:
@@ -139,6 +159,7 @@ def plan(scenario: Scenario, config: PlannerConfig | None = None, *,
         budget.tick(0)
         waypoints, stats = _PLANNERS[config.planner](scenario, prisms, config, budget)
         waypoints = _drop_repeats(np.asarray(waypoints, dtype=float))
+        _within_slope_limits(scenario, config, waypoints)
         try:
             points(waypoints, "the path found", "waypoint", dim=3, max_count=MAX_WAYPOINTS,
                    count_name="MAX_WAYPOINTS")

@@ -12,13 +12,17 @@ from .checks import describe, finite_float, one_of
 from .errors import ConfigError
 from .limits import MAX_CLEARANCE_M
 
-__all__ = ["EXTENSION_RULES", "KERNEL_BACKENDS", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig",
+__all__ = ["DEFAULT_PLANNER", "EXTENSION_RULES", "KERNEL_BACKENDS", "PAPER_ANGLES_DEG", "PLANNERS", "PlannerConfig",
            "kernel_backend_from_env"]
 
 #: The rotation angles of the paper's example (section 4).
 PAPER_ANGLES_DEG: tuple[float, ...] = (0.0, 10.0, 30.0, 45.0, 60.0, 120.0, 135.0, 150.0, 170.0)
 
 PLANNERS = ("taut3d", "blovl2d", "blovl3d", "vg2d")
+
+#: The planner of plan, upload, fly and demo unless asked for another: BLOVL3D's path and the
+#: exact path of each plane, pulled taut in 3D (planner.planners.plan_taut3d).
+DEFAULT_PLANNER = "taut3d"
 
 #: How Core reads the paper's "obstacles on the base line and their extensions":
 #: "touching": obstacles that touch or overlap an obstacle of O_BL, transitively, belong to O_BL;
@@ -51,7 +55,7 @@ class PlannerConfig:
 
     Parameters
     ----------
-    planner : one of ``PLANNERS``.
+    planner : one of ``PLANNERS`` (default ``DEFAULT_PLANNER``, taut3d).
     angles_deg : rotation angles of the base plane about the base line (blovl3d).
     extension : rule for Core's "extension" obstacles, one of ``EXTENSION_RULES``.
     margin_m : extra inflation beyond the scenario's clearance, so that a path that runs along an
@@ -71,7 +75,7 @@ class PlannerConfig:
         give the same paths; only the time differs.
     """
 
-    planner: str = "blovl3d"
+    planner: str = DEFAULT_PLANNER
     angles_deg: tuple[float, ...] = PAPER_ANGLES_DEG
     extension: str = "touching"
     margin_m: float = 0.01

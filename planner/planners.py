@@ -8,6 +8,11 @@
   keep the shortest of those paths, advance to its second waypoint, repeat until at the target.
 - ``vg2d``: the exact shortest path of the 2D problem (the visibility graph among all
   footprints), with the same altitude profile as blovl2d: a baseline to compare BLOVL with.
+- ``taut3d`` (the default): BLOVL3D's path and the exact shortest path of each rotated plane
+  through start and target, each pulled taut in 3D (:mod:`planner.taut`: every bend slides
+  along the obstacle edge it wraps, round corners, and bends no longer needed are dropped); the
+  shortest of them within the climb limits. The only planner that honours
+  ``max_climb_deg`` / ``max_descent_deg`` (for the others a path that breaks them is no path).
 
 Each returns (waypoints (N, 3), stats). Every leg they produce avoids the inflated obstacles by
 construction; :func:`planner.plan` still verifies the whole path independently. Each takes the
@@ -33,9 +38,10 @@ from .progress import Budget
 from .result import path_length
 from .scenario import Scenario
 from .sections import Prisms, cross_sections
+from .taut import pull_taut, slopes_ok
 from .visibility import PlaneWorld, Pruned
 
-__all__ = ["plan_blovl2d", "plan_blovl3d", "plan_vg2d"]
+__all__ = ["plan_blovl2d", "plan_blovl3d", "plan_taut3d", "plan_vg2d"]
 
 
 def _linear_altitude(path2: np.ndarray, z0: float, z1: float) -> np.ndarray:
@@ -295,8 +301,6 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                 budget: Budget | None = None) -> tuple[np.ndarray, dict]:
     """BLOVL3D's path and the exact path of each rotated plane through start and target, each
     pulled taut in 3D (:func:`planner.taut.pull_taut`); the shortest of them."""
-    from .taut import pull_taut
-
     budget = budget or Budget(config.planner)
     kernels = load_kernels(config.kernels)
     candidates: list[tuple[str, np.ndarray]] = []
@@ -320,12 +324,26 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
                           "a path (" + "; ".join(errors) + ")")
     best = None
+    steep: list[str] = []
     for name, w in candidates:
         budget.tick(0)
         taut = pull_taut(prisms, w, scenario=scenario, kernels=kernels)
+        slopes = slopes_ok(taut[:-1], taut[1:], scenario)
+        if not np.all(slopes):
+            i = int(np.nonzero(~slopes)[0][0])
+            steep.append(f"{name}: segment {i} {np.round(taut[i], 2).tolist()} -> "
+                         f"{np.round(taut[i + 1], 2).tolist()}")
+            continue
         length = path_length(taut)
         if best is None or length < best[2] - 1e-9:
             best = (name, taut, length)
+    if best is None:
+        limits = ", ".join(f"{k} {getattr(scenario, k):g}" for k in
+                           ("max_climb_deg", "max_descent_deg") if getattr(scenario, k) is not None)
+        raise NoPathError(f"taut3d: no path within the climb limits ({limits}): every candidate "
+                          f"climbs or descends too steeply somewhere ({'; '.join(steep)}); "
+                          f"taut3d plans no spirals, so a target much higher or lower than "
+                          f"the start needs more room or a gentler limit")
     name, w, _ = best
     stats = dict(stats) if stats else {"iterations": 0, "planes_tried": 0, "core_calls": 0,
                                         "planes": []}

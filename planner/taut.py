@@ -65,8 +65,7 @@ def segments_free(prisms: Prisms, a: np.ndarray, b: np.ndarray, *,
 def slopes_ok(a: np.ndarray, b: np.ndarray, scenario: Scenario) -> np.ndarray:
     """Bool (m,): whether segment a[i] -> b[i] climbs no steeper than the scenario's
     ``max_climb_deg`` and descends no steeper than its ``max_descent_deg`` (no limit: True)."""
-    climb = getattr(scenario, "max_climb_deg", None)
-    descent = getattr(scenario, "max_descent_deg", None)
+    climb, descent = scenario.max_climb_deg, scenario.max_descent_deg
     ok = np.ones(len(a), dtype=bool)
     if climb is None and descent is None:
         return ok

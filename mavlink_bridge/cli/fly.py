@@ -26,6 +26,7 @@ import numpy as np
 
 import planner
 from planner import Obstacle, PlannerConfig, ScenarioError
+from planner.config import DEFAULT_PLANNER
 
 from ..director import SAFE_ACTIONS, Director, Exit, FlyConfig
 from ..errors import BridgeInputError
@@ -53,8 +54,8 @@ def state_dir_default() -> Path:
 def add_fly_args(p: argparse.ArgumentParser) -> None:
     """The mission and flight flags of ``fly`` (``demo`` takes them too)."""
     g = p.add_argument_group("mission")
-    g.add_argument("--planner", choices=planner.PLANNERS, default="blovl3d",
-                   help="planner (default blovl3d)")
+    g.add_argument("--planner", choices=planner.PLANNERS, default=DEFAULT_PLANNER,
+                   help="planner (default %(default)s)")
     g.add_argument("--altitude", choices=ALTITUDE_MODES, default="relative",
                    help="relative: above home, frame 6 (default); amsl: frame 5")
     g.add_argument("--acceptance-radius", type=number(float, above=0), default=3.0, metavar="M",
@@ -86,7 +87,10 @@ def add_fly_args(p: argparse.ArgumentParser) -> None:
                                      "blocked (default 1 s)")
     g.add_argument("--margin", type=number(float, at_least=0.01), default=DEFAULT_MARGIN_M,
                    metavar="M", help=f"paths planned in flight keep this much more than the "
-                                     f"clearance from obstacles (default {DEFAULT_MARGIN_M:g} m)")
+                                     f"clearance from obstacles, and at least the hypotenuse of "
+                                     f"the acceptance radius and height, by which a vehicle may "
+                                     f"cut a corner (default {DEFAULT_MARGIN_M:g} m: 3.6 m with "
+                                     f"the default acceptance)")
     g.add_argument("--on-no-path", choices=SAFE_ACTIONS, default="hold",
                    help="when no path exists: hold (BRAKE/LOITER, default), rtl (a verified "
                         "path home, never the autopilot's straight line) or land (only where "

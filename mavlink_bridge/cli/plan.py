@@ -9,7 +9,7 @@ from pathlib import Path
 
 import planner
 from planner import PlannerConfig
-from planner.config import EXTENSION_RULES
+from planner.config import DEFAULT_PLANNER, EXTENSION_RULES
 
 from ..files import file_digest
 from .args import check_outputs, kernels, number, number_list
@@ -19,10 +19,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a path for a scenario file (JSON or GeoJSON)",
                        description="Plan a verified path; write the plan JSON and a picture.")
     p.add_argument("scenario", help="scenario JSON or GeoJSON file")
-    p.add_argument("--planner", default="blovl3d", choices=planner.PLANNERS)
+    p.add_argument("--planner", default=DEFAULT_PLANNER, choices=planner.PLANNERS,
+                   help="planner (default %(default)s)")
     p.add_argument("--angles", type=number_list(float), default=None, metavar="DEG,DEG,...",
-                   help="rotation angles of the plane about the base line, degrees (blovl3d; "
-                        "default the paper's 0,10,30,45,60,120,135,150,170)")
+                   help="rotation angles of the plane about the base line, degrees (blovl3d, "
+                        "taut3d; default the paper's 0,10,30,45,60,120,135,150,170)")
     p.add_argument("--extension", choices=EXTENSION_RULES, default="touching",
                    help="what Core counts as an 'extension' of the obstacles on the base line")
     p.add_argument("--max-time", type=number(float, above=0, at_most=86_400), default=None,

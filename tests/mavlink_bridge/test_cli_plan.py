@@ -12,6 +12,7 @@ import numpy as np
 import pymap3d
 import pytest
 
+import planner.config
 from mavlink_bridge.cli import main
 
 REPO = Path(__file__).resolve().parents[2]
@@ -37,7 +38,7 @@ def test_plan_writes_plan_json_and_picture(tmp_path, capsys):
     plan = json.loads(out.read_text())
     w = np.array(plan["waypoints"])
     assert w[0].tolist() == [0, 0, 20] and w[-1].tolist() == [100, 0, 20]
-    assert plan["planner"] == "blovl3d"
+    assert plan["planner"] == planner.config.DEFAULT_PLANNER == "taut3d"
     # Round the side of the 20 m box (50 m high, cheaper than over it) at the 2 m clearance:
     # to the corner 12 m out, along 24 m, back (the planner's 1 cm margin adds under 1 cm).
     assert plan["length_m"] == pytest.approx(2 * math.hypot(38.0, 12.0) + 24.0, abs=0.05)

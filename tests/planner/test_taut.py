@@ -204,3 +204,36 @@ def test_segments_free_along_faces_and_over_tops(kernels):
     # along the footprint's diagonal at 10 m are not
     assert segments_free(pr, a, b, kernels=kernels).tolist() == [True, True, False, False,
                                                                   False]
+
+
+# -- the climb limit --------------------------------------------------------------------------
+
+def test_climb_limit_makes_it_go_round_instead_of_over():
+    # over the top climbs at atan(10 / 40) = 14 degrees; with a 10 degree limit the way is
+    # round the box (level), which is longer
+    obstacles = [box(1, 40, -30, 60, 30, 30)]
+    free = Scenario(start=[0, 0, 20], target=[100, 0, 20], obstacles=obstacles)
+    over = taut(free)
+    assert over.waypoints[:, 2].max() > 30
+    limited = free.replace(max_climb_deg=10.0, max_descent_deg=10.0)
+    p = taut(limited)
+    verify_path(limited, p.waypoints)
+    assert p.length_m > over.length_m
+    dz = np.diff(p.waypoints[:, 2])
+    h = np.hypot(*np.diff(p.waypoints[:, :2], axis=0).T)
+    assert np.degrees(np.arctan2(np.abs(dz), h)).max() <= 10.0
+    expect = polyline((0, 0), (40 - D, -30 - D), (60 + D, -30 - D), (100, 0))
+    assert p.length_m == pytest.approx(expect, abs=1e-6)
+
+
+def test_a_target_steeper_than_the_limit_says_so():
+    s = Scenario(start=[0, 0, 20], target=[50, 0, 80], max_climb_deg=30.0)
+    with pytest.raises(NoPathError, match="climb limits"):
+        taut(s)
+
+
+def test_planners_that_ignore_the_limit_say_which_one_honours_it():
+    s = Scenario(start=[0, 0, 20], target=[100, 0, 20], max_climb_deg=10.0,
+                 obstacles=[box(1, 40, -300, 60, 300, 30)])
+    with pytest.raises(NoPathError, match="blovl3d does not plan for the climb limits.*taut3d"):
+        plan(s, PlannerConfig(planner="blovl3d"))
