@@ -1243,14 +1243,14 @@ def _enters_footprint(verts, lo, hi, ax, ay, bx, by, eps, ts):
 
 @_kernel
 def prisms_blocked(verts, offsets, base, top, pbox, a, b, eps):
-    """Bool (m,): whether the 3D segment a[i] -> b[i] passes through a prism deeper than
-    ``eps``: prism k is the footprint ``verts[offsets[k]:offsets[k + 1]]`` (a simple ring, any
+    """Int64 (m,): the first prism that the 3D segment a[i] -> b[i] passes through deeper than
+    ``eps``, or -1 where it passes through none: prism k is the footprint ``verts[offsets[k]:offsets[k + 1]]`` (a simple ring, any
     orientation) from ``base[k]`` to ``top[k]``, with the bounding box ``pbox[k]`` (xmin, ymin,
     xmax, ymax). A segment along a face, an edge or over a top is not blocked: the prisms are
     shrunk by ``eps`` (the slab to [base + eps, top - eps], the footprint to the points farther
     than ``eps`` from its ring)."""
     m = len(a)
-    out = np.zeros(m, dtype=np.bool_)
+    out = np.full(m, -1, dtype=np.int64)
     most = 2
     for k in range(len(base)):
         most = max(most, 2 * (offsets[k + 1] - offsets[k]) + 2)
@@ -1286,7 +1286,7 @@ def prisms_blocked(verts, offsets, base, top, pbox, a, b, eps):
                     continue
             if _enters_footprint(verts, offsets[k], offsets[k + 1], ax + t0 * dx, ay + t0 * dy,
                                  ax + t1 * dx, ay + t1 * dy, eps, ts):
-                out[i] = True
+                out[i] = k
                 break
     return out
 

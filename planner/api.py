@@ -214,7 +214,7 @@ def warm_up(*, kernels: str = "auto") -> float:
                  Obstacle(id="c", footprint=np.array(ell, dtype=float), base=0.0, top=60.0))
     scenario = Scenario(start=np.array([0.0, 0.0, 10.0]), target=np.array([100.0, 5.0, 20.0]),
                         obstacles=obstacles, clearance=2.0, min_alt=5.0, name="warm-up")
-    for name, extension in (("blovl3d", "touching"), ("blovl3d", "none"),
+    for name, extension in (("taut3d", "touching"), ("blovl3d", "none"),
                             ("blovl2d", "touching"), ("vg2d", "touching")):
         plan(scenario, PlannerConfig(planner=name, extension=extension, kernels=kernels))
     # the bulk visibility test (segments_blocked), which planning does not call

@@ -275,6 +275,14 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     return np.array(ps), stats
 
 
+#: The planes of taut3d's exact candidates (with ``PlannerConfig.angles_deg``): every 10
+#: degrees about the base line, the vertical plane included.
+TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10))
+
+#: taut3d pulls taut only the candidates within this fraction of the shortest one.
+TAUT_CANDIDATE_SLACK = 0.03
+
+
 def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
                  angle: float, budget: Budget) -> np.ndarray | None:
     """The exact shortest path in the plane through start and target rotated by ``angle``
@@ -315,7 +323,7 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         errors.append(f"blovl3d: {exc}")
     except NoPathError as exc:
         errors.append(f"blovl3d: {exc}")
-    for angle in config.angles_deg:
+    for angle in sorted(set(config.angles_deg) | set(TAUT_PLANE_ANGLES_DEG)):
         budget.tick(0)
         w = _plane_exact(scenario, prisms, config, kernels, angle, budget)
         if w is not None:
@@ -323,6 +331,11 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     if not candidates:
         raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
                           "a path (" + "; ".join(errors) + ")")
+    # the taut pass shortens a path by a few per cent at most: the candidates far longer than
+    # the shortest cannot win
+    raw = np.array([path_length(w) for _, w in candidates])
+    keep = raw <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK)
+    candidates = [c for c, k in zip(candidates, keep) if k]
     best = None
     steep: list[str] = []
     for name, w in candidates:

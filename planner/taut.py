@@ -23,10 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._kernels import Kernels, kernel_array
+from .result import path_length
 from .scenario import Scenario
 from .sections import Prisms
 
-__all__ = ["FREE_EPS_M", "pull_taut", "segments_free", "slopes_ok"]
+__all__ = ["FREE_EPS_M", "pull_taut", "segments_free", "segments_hit", "slopes_ok"]
 
 #: The prisms are shrunk by this much for the free-space test (metres), so that a segment that
 #: runs along a face or over a top, as taut paths do, is free despite rounding. It is far below
@@ -48,18 +49,25 @@ _ROUNDS = 12
 _FIXED, _VERTICAL, _TOP, _BOTTOM = 0, 1, 2, 3
 
 
+def segments_hit(prisms: Prisms, a: np.ndarray, b: np.ndarray, *,
+                 kernels: Kernels) -> np.ndarray:
+    """Int (m,): a prism that the 3D segment a[i] -> b[i] passes through, or -1 where it stays
+    out of every prism (touching a face, an edge or a top is out; see ``FREE_EPS_M``)."""
+    a = kernel_array(np.asarray(a, dtype=float).reshape(-1, 3), float)
+    b = kernel_array(np.asarray(b, dtype=float).reshape(-1, 3), float)
+    if not len(prisms) or not len(a):
+        return np.full(len(a), -1, dtype=np.int64)
+    arr = prisms.arrays
+    box = kernel_array(prisms.bounds, float)
+    return kernels.prisms_blocked(arr.verts, arr.offsets, arr.base, arr.top, box, a, b,
+                                  FREE_EPS_M)
+
+
 def segments_free(prisms: Prisms, a: np.ndarray, b: np.ndarray, *,
                   kernels: Kernels) -> np.ndarray:
     """Bool (m,): whether the 3D segment a[i] -> b[i] stays out of every prism (touching a
     face, an edge or a top is out; see ``FREE_EPS_M``)."""
-    a = kernel_array(np.asarray(a, dtype=float).reshape(-1, 3), float)
-    b = kernel_array(np.asarray(b, dtype=float).reshape(-1, 3), float)
-    if not len(prisms) or not len(a):
-        return np.ones(len(a), dtype=bool)
-    arr = prisms.arrays
-    box = kernel_array(prisms.bounds, float)
-    return ~kernels.prisms_blocked(arr.verts, arr.offsets, arr.base, arr.top, box, a, b,
-                                   FREE_EPS_M)
+    return segments_hit(prisms, a, b, kernels=kernels) < 0
 
 
 def slopes_ok(a: np.ndarray, b: np.ndarray, scenario: Scenario) -> np.ndarray:
@@ -209,18 +217,48 @@ class _Taut:
                 # the bend exactly on its edge (it was within _ON_EDGE_M of it)
                 self.pts[i] = e.a + self.t[i] * e.d
 
-    def ok(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Bool per segment: free of the prisms, within the altitude bounds, the climb limits."""
+    def check(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per segment: whether it is free of the prisms, within the altitude bounds and the
+        climb limits; and the prism it passes through (-1: none, or not checked)."""
         good = slopes_ok(a, b, self.scenario)
         z = np.concatenate([a[:, 2], b[:, 2]])
         lo = self.scenario.min_alt - 1e-9
         hi = math.inf if self.scenario.max_alt is None else self.scenario.max_alt + 1e-9
         inside = (z >= lo) & (z <= hi)
         good &= inside[:len(a)] & inside[len(a):]
+        hit = np.full(len(a), -1, dtype=np.int64)
         todo = np.nonzero(good)[0]
         if len(todo):
-            good[todo] = segments_free(self.prisms, a[todo], b[todo], kernels=self.kernels)
-        return good
+            hit[todo] = segments_hit(self.prisms, a[todo], b[todo], kernels=self.kernels)
+            good[todo] = hit[todo] < 0
+        return good, hit
+
+    def ok(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Bool per segment: free of the prisms, within the altitude bounds, the climb limits."""
+        return self.check(a, b)[0]
+
+    def wrap(self, p: np.ndarray, q: np.ndarray, k: int) -> tuple[_Edge, float] | None:
+        """The shortest bend on an edge of prism ``k`` (vertical, top or bottom) that takes
+        the segment p -> q round it with both new segments fine; None where there is none."""
+        options = []
+        for j in range(len(self.edges.ring(k))):
+            for e in (self.edges.vertical(k, j), self.edges.flat(_TOP, k, j),
+                      self.edges.flat(_BOTTOM, k, j)):
+                if e is not None:
+                    t, length = _one_bend(p, q, e)
+                    options.append((length, t, e))
+        if not options:
+            return None
+        options.sort(key=lambda o: o[0])
+        x = np.array([e.a + t * e.d for _, t, e in options])
+        a = np.concatenate([np.repeat(p[None], len(x), axis=0), x])
+        b = np.concatenate([x, np.repeat(q[None], len(x), axis=0)])
+        good = self.ok(a, b)
+        fine = np.nonzero(good[:len(x)] & good[len(x):])[0]
+        if not len(fine):
+            return None
+        _, t, e = options[int(fine[0])]
+        return e, t
 
     def solve(self) -> bool:
         """Slide the bends to the shortest polyline through their edges, keeping the old place
@@ -235,25 +273,53 @@ class _Taut:
             if e is not None:
                 a[i], d[i] = e.a, e.d
         old_pts, old_t = self.pts.copy(), self.t.copy()
-        moved = False
         for _ in range(n):
             pts = old_pts.copy()
             t = old_t.copy()
             self.kernels.taut_solve(pts, a, d, t, movable, _SOLVE_TOL_M, _SOLVE_SWEEPS)
-            good = self.ok(pts[:-1], pts[1:])
-            if np.all(good):
-                moved = bool(np.any(np.abs(pts - old_pts) > 1e-9))
-                self.pts, self.t = pts, t
-                break
-            # freeze the bends at both ends of every segment that is not free, and solve again
+            good, hit = self.check(pts[:-1], pts[1:])
             bad = np.nonzero(~good)[0]
+            # a segment that now passes through a prism bends round an edge of it instead
+            wraps = {int(i): self.wrap(pts[i], pts[i + 1], int(hit[i])) for i in bad
+                     if hit[i] >= 0}
+            if all(wraps.get(int(i)) is not None for i in bad):
+                before_len = path_length(self.pts)
+                old = (self.pts, self.t, self.edge)
+                self._take(pts, t, wraps)
+                if path_length(self.pts) < before_len - 1e-9:
+                    return True
+                # the detours cost more than the sliding saved: keep the old path, and stop
+                # the bends next to those segments instead
+                self.pts, self.t, self.edge = old
+                stuck = bad
+            else:
+                stuck = np.array([i for i in bad if wraps.get(int(i)) is None], dtype=int)
+            # freeze the bends at both ends of every segment that is not fine, and solve again
             before = int(movable.sum())
-            movable[bad] = False
-            movable[bad + 1] = False
+            movable[stuck] = False
+            movable[stuck + 1] = False
             movable[0] = movable[-1] = False
             if int(movable.sum()) == before:
                 break
-        return moved
+        return False
+
+    def _take(self, pts: np.ndarray, t: np.ndarray,
+              wraps: dict[int, tuple[_Edge, float] | None]) -> None:
+        """The solved path, with a new bend after vertex i for each wrap of segment i."""
+        new_pts, new_t, new_edge = [], [], []
+        for i in range(len(pts)):
+            new_pts.append(pts[i])
+            new_t.append(t[i])
+            new_edge.append(self.edge[i])
+            w = wraps.get(i)
+            if w is not None:
+                e, te = w
+                new_pts.append(e.a + te * e.d)
+                new_t.append(te)
+                new_edge.append(e)
+        self.pts = np.array(new_pts)
+        self.t = np.array(new_t)
+        self.edge = new_edge
 
     def go_round(self) -> bool:
         """Let each bend that reached the end of its edge go on along an edge at that corner,
