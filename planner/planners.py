@@ -331,22 +331,26 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     if not candidates:
         raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
                           "a path (" + "; ".join(errors) + ")")
-    # the taut pass shortens a path by a few per cent at most: the candidates far longer than
-    # the shortest cannot win
-    raw = np.array([path_length(w) for _, w in candidates])
-    keep = raw <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK)
-    candidates = [c for c, k in zip(candidates, keep) if k]
-    best = None
+    # the taut pass keeps a segment that is too steep as it is (it only makes moves that keep
+    # every segment within the limits), so a candidate too steep somewhere cannot be used
     steep: list[str] = []
+    level = []
+    for name, w in candidates:
+        slopes = slopes_ok(w[:-1], w[1:], scenario)
+        if np.all(slopes):
+            level.append((name, w))
+        else:
+            i = int(np.nonzero(~slopes)[0][0])
+            steep.append(f"{name}: segment {i} {np.round(w[i], 2).tolist()} -> "
+                         f"{np.round(w[i + 1], 2).tolist()}")
+    # and it shortens a path by a few per cent at most: the candidates far longer than the
+    # shortest cannot win
+    raw = np.array([path_length(w) for _, w in level])
+    candidates = [c for c, r in zip(level, raw) if r <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK)]
+    best = None
     for name, w in candidates:
         budget.tick(0)
         taut = pull_taut(prisms, w, scenario=scenario, kernels=kernels)
-        slopes = slopes_ok(taut[:-1], taut[1:], scenario)
-        if not np.all(slopes):
-            i = int(np.nonzero(~slopes)[0][0])
-            steep.append(f"{name}: segment {i} {np.round(taut[i], 2).tolist()} -> "
-                         f"{np.round(taut[i + 1], 2).tolist()}")
-            continue
         length = path_length(taut)
         if best is None or length < best[2] - 1e-9:
             best = (name, taut, length)
