@@ -279,8 +279,29 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
 #: degrees about the base line, the vertical plane included.
 TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10))
 
-#: taut3d pulls taut only the candidates within this fraction of the shortest one.
+#: taut3d pulls taut only the candidates within this fraction of the shortest one, and at most
+#: so many of them, the shortest first.
 TAUT_CANDIDATE_SLACK = 0.03
+TAUT_CANDIDATES = 6
+
+
+def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: float) -> Prisms:
+    """The prisms that a path from s to t no longer than ``length`` can reach: those whose
+    bounding box has |s - x| + |x - t| <= length somewhere (the distances from s and from t to
+    the box bound that sum from below)."""
+    if not len(prisms) or not math.isfinite(length):
+        return prisms
+    lo = np.column_stack([prisms.bounds[:, :2], prisms.base])
+    hi = np.column_stack([prisms.bounds[:, 2:], prisms.top])
+
+    def dist(p: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi)), axis=1)
+
+    keep = np.nonzero(dist(s) + dist(t) <= length)[0]
+    if len(keep) == len(prisms):
+        return prisms
+    return Prisms.from_rings([prisms.ids[i] for i in keep], [prisms.rings[i] for i in keep],
+                             prisms.base[keep], prisms.top[keep])
 
 
 def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
@@ -323,10 +344,16 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         errors.append(f"blovl3d: {exc}")
     except NoPathError as exc:
         errors.append(f"blovl3d: {exc}")
+    # a path no longer than BLOVL3D's stays inside the ellipsoid with the endpoints as foci and
+    # that length: the obstacles wholly outside it cannot matter to any path that could win
+    bound = math.inf
+    if candidates and np.all(slopes_ok(candidates[0][1][:-1], candidates[0][1][1:], scenario)):
+        bound = path_length(candidates[0][1]) + 1e-6
+    near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
     for angle in sorted(set(config.angles_deg) | set(TAUT_PLANE_ANGLES_DEG)):
         budget.tick(0)
-        w = _plane_exact(scenario, prisms, config, kernels, angle, budget)
-        if w is not None:
+        w = _plane_exact(scenario, near, config, kernels, angle, budget)
+        if w is not None and path_length(w) <= bound * (1.0 + TAUT_CANDIDATE_SLACK):
             candidates.append((f"plane {angle:g} deg", w))
     if not candidates:
         raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
@@ -346,11 +373,16 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     # and it shortens a path by a few per cent at most: the candidates far longer than the
     # shortest cannot win
     raw = np.array([path_length(w) for _, w in level])
-    candidates = [c for c, r in zip(level, raw) if r <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK)]
+    order = [int(i) for i in np.argsort(raw, kind="stable")[:TAUT_CANDIDATES]
+             if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK)]
+    candidates = [level[i] for i in order]
     best = None
     for name, w in candidates:
         budget.tick(0)
-        taut = pull_taut(prisms, w, scenario=scenario, kernels=kernels)
+        # (a candidate longer than the bound may leave the ellipsoid: it is pulled taut among
+        # every obstacle)
+        among = near if path_length(w) <= bound else prisms
+        taut = pull_taut(among, w, scenario=scenario, kernels=kernels)
         length = path_length(taut)
         if best is None or length < best[2] - 1e-9:
             best = (name, taut, length)

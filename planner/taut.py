@@ -183,18 +183,28 @@ class _Edges:
         return out
 
 
+def _bends(p: np.ndarray, q: np.ndarray, a: np.ndarray, d: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """For each edge ``a[i] + t * d[i]``: the t where |p - x| + |x - q| is least, and that
+    length (the one-bend case of taut_solve: the two half-planes through the edge unfolded)."""
+    ln = np.linalg.norm(d, axis=1)
+    u = d / ln[:, None]
+    vp, vq = p - a, q - a
+    sp = np.einsum("ij,ij->i", vp, u)
+    sq = np.einsum("ij,ij->i", vq, u)
+    rp = np.linalg.norm(vp - sp[:, None] * u, axis=1)
+    rq = np.linalg.norm(vq - sq[:, None] * u, axis=1)
+    r = rp + rq
+    s = np.where(r > 0, sp + (sq - sp) * rp / np.where(r > 0, r, 1.0), 0.5 * (sp + sq))
+    t = np.clip(s / ln, 0.0, 1.0)
+    x = a + t[:, None] * d
+    return t, np.linalg.norm(x - p, axis=1) + np.linalg.norm(q - x, axis=1)
+
+
 def _one_bend(p: np.ndarray, q: np.ndarray, e: _Edge) -> tuple[float, float]:
     """The t on ``e`` where |p - x| + |x - q| is least, and that length."""
-    ln = float(np.linalg.norm(e.d))
-    u = e.d / ln
-    sp = float((p - e.a) @ u)
-    sq = float((q - e.a) @ u)
-    rp = float(np.linalg.norm(p - e.a - sp * u))
-    rq = float(np.linalg.norm(q - e.a - sq * u))
-    s = sp + (sq - sp) * rp / (rp + rq) if rp + rq > 0 else 0.5 * (sp + sq)
-    t = min(1.0, max(0.0, s / ln))
-    x = e.a + t * e.d
-    return t, float(np.linalg.norm(x - p) + np.linalg.norm(q - x))
+    t, length = _bends(p, q, e.a[None], e.d[None])
+    return float(t[0]), float(length[0])
 
 
 class _Taut:
@@ -240,25 +250,22 @@ class _Taut:
     def wrap(self, p: np.ndarray, q: np.ndarray, k: int) -> tuple[_Edge, float] | None:
         """The shortest bend on an edge of prism ``k`` (vertical, top or bottom) that takes
         the segment p -> q round it with both new segments fine; None where there is none."""
-        options = []
-        for j in range(len(self.edges.ring(k))):
-            for e in (self.edges.vertical(k, j), self.edges.flat(_TOP, k, j),
-                      self.edges.flat(_BOTTOM, k, j)):
-                if e is not None:
-                    t, length = _one_bend(p, q, e)
-                    options.append((length, t, e))
-        if not options:
+        edges = [e for j in range(len(self.edges.ring(k)))
+                 for e in (self.edges.vertical(k, j), self.edges.flat(_TOP, k, j),
+                           self.edges.flat(_BOTTOM, k, j)) if e is not None]
+        if not edges:
             return None
-        options.sort(key=lambda o: o[0])
-        x = np.array([e.a + t * e.d for _, t, e in options])
+        t, length = _bends(p, q, np.array([e.a for e in edges]), np.array([e.d for e in edges]))
+        order = np.argsort(length)
+        x = np.array([edges[i].a + t[i] * edges[i].d for i in order])
         a = np.concatenate([np.repeat(p[None], len(x), axis=0), x])
         b = np.concatenate([x, np.repeat(q[None], len(x), axis=0)])
         good = self.ok(a, b)
         fine = np.nonzero(good[:len(x)] & good[len(x):])[0]
         if not len(fine):
             return None
-        _, t, e = options[int(fine[0])]
-        return e, t
+        i = int(order[fine[0]])
+        return edges[i], float(t[i])
 
     def solve(self) -> bool:
         """Slide the bends to the shortest polyline through their edges, keeping the old place
