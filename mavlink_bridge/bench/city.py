@@ -30,7 +30,8 @@ print(json.dumps({"time_s": dt, "length_m": p.length_m, "waypoints": len(p.waypo
 """
 
 
-def city(path: str | os.PathLike, *, planners: Sequence[str] = ("blovl2d", "blovl3d"),
+def city(path: str | os.PathLike, *,
+         planners: Sequence[str] = ("blovl2d", "blovl3d", "taut3d"),
          repeats: int = 3, kernels: str = "auto") -> dict:
     """Plan a city scenario with each planner, each run in a fresh child process; the median time
     and the largest peak resident memory of the runs."""

@@ -36,7 +36,8 @@ PAPER_TABLE2: dict[int, tuple[tuple[float, float, float], tuple[float, float, fl
 
 def table2(*, sizes: Sequence[int] = (50, 75, 100, 125, 150, 175, 200), runs: int = 10,
            seed: int = 0, kind: str = "paper",
-           planners: Sequence[str] = ("blovl2d", "blovl3d"), kernels: str = "auto") -> dict:
+           planners: Sequence[str] = ("blovl2d", "blovl3d", "taut3d"),
+           kernels: str = "auto") -> dict:
     """Run the Table 2 protocol. Returns per size and planner the time and length summaries and
     the failures (NoPathError messages), plus the paper's figures and the kernels backend."""
     warm_s = warm_up(kernels=kernels)
@@ -68,24 +69,29 @@ def format_table2(result: dict) -> str:
     """Table 2 beside the paper's figures (seconds), with path lengths."""
     head = (f"{'N':>4} | {'2D min':>7} {'max':>6} {'ave':>6} {'med':>6} | "
             f"{'3D min':>7} {'max':>6} {'ave':>6} {'med':>6} | {'paper 2D ave':>12} "
-            f"{'3D ave':>7} | {'len 2D':>7} {'len 3D':>7} | fail")
+            f"{'3D ave':>7} | {'len 2D':>7} {'len 3D':>7} | {'taut3d med':>10} {'len':>7} | "
+            f"fail")
     lines = [f"Table 2 protocol: {result['protocol']}; seconds per plan (wall time)", head,
              "-" * len(head)]
     for row in result["rows"]:
         d2 = row.get("blovl2d", {})
         d3 = row.get("blovl3d", {})
+        dt = row.get("taut3d", {})
         t2, t3 = d2.get("time_s", {}), d3.get("time_s", {})
         paper = row.get("paper")
         p2 = f"{paper[0][2]:.2f}" if paper else "-"
         p3 = f"{paper[1][2]:.2f}" if paper else "-"
-        fails = len(d2.get("failures", [])) + len(d3.get("failures", []))
+        fails = sum(len(d.get("failures", [])) for d in (d2, d3, dt))
         lines.append(
             f"{row['obstacles']:>4} | {cell(t2, 'min'):>7} {cell(t2, 'max'):>6} {cell(t2, 'mean'):>6} "
             f"{cell(t2, 'median'):>6} | {cell(t3, 'min'):>7} {cell(t3, 'max'):>6} {cell(t3, 'mean'):>6} "
             f"{cell(t3, 'median'):>6} | {p2:>12} {p3:>7} | "
             f"{cell(d2.get('length_m', {}), 'mean', '{:.1f}'):>7} "
-            f"{cell(d3.get('length_m', {}), 'mean', '{:.1f}'):>7} | {fails}")
-    lines.append("paper: Matlab, Intel Core 2 Duo 2.4 GHz, 2 GB (min/max in its Table 2)")
+            f"{cell(d3.get('length_m', {}), 'mean', '{:.1f}'):>7} | "
+            f"{cell(dt.get('time_s', {}), 'median'):>10} "
+            f"{cell(dt.get('length_m', {}), 'mean', '{:.1f}'):>7} | {fails}")
+    lines.append("paper: Matlab, Intel Core 2 Duo 2.4 GHz, 2 GB (min/max in its Table 2); "
+                 "taut3d: the default planner (not in the paper)")
     if result.get("kernels", "compiled") != "compiled":
         lines.append(f"kernels: {result['kernels']} (uncompiled)")
     elif "warm_up_s" in result:
