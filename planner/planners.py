@@ -305,10 +305,10 @@ def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: floa
 
 
 def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
-                 angle: float, budget: Budget) -> np.ndarray | None:
+                 angle: float, budget: Budget, bound: float) -> np.ndarray | None:
     """The exact shortest path in the plane through start and target rotated by ``angle``
     about the base line (among all the cross-sections, within the altitude bounds), in 3D; None
-    where the plane has none."""
+    where the plane has none, or none shorter than ``bound``."""
     s, t = scenario.start, scenario.target
     frame = rotate3d(base_plane(s, t), angle)
     sections = cross_sections(prisms, frame, kernels=kernels)
@@ -316,10 +316,10 @@ def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kern
                        extension=config.extension, kernels=kernels)
     try:
         path2 = world.exact(np.zeros(2), np.array([0.0, float(np.linalg.norm(t - s))]),
-                            tick=lambda: budget.tick(0))
+                            tick=lambda: budget.tick(0), bound=bound)
     except PlanningLimitError:
         raise
-    except NoPathError:
+    except (NoPathError, Pruned):
         return None
     w = frame.to_global(path2)
     w[0], w[-1] = s, t
@@ -352,7 +352,8 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
     for angle in sorted(set(config.angles_deg) | set(TAUT_PLANE_ANGLES_DEG)):
         budget.tick(0)
-        w = _plane_exact(scenario, near, config, kernels, angle, budget)
+        w = _plane_exact(scenario, near, config, kernels, angle, budget,
+                         bound * (1.0 + TAUT_CANDIDATE_SLACK))
         if w is not None and path_length(w) <= bound * (1.0 + TAUT_CANDIDATE_SLACK):
             candidates.append((f"plane {angle:g} deg", w))
     if not candidates:

@@ -134,10 +134,13 @@ def segments_blocked(rings: RingArrays, a: np.ndarray, b: np.ndarray,
 
 def _search(kernels: Kernels, rings: RingArrays, nodes: np.ndarray, s: np.ndarray,
             t: np.ndarray, tick: Callable[[], None] | None = None, *,
-            tests_per_tick: int = _TESTS_PER_TICK) -> np.ndarray | None:
+            tests_per_tick: int = _TESTS_PER_TICK, bound: float = np.inf) -> np.ndarray | None:
     """The kernels' A* from s to t among ``nodes`` of ``rings``: the path (K, 2), or None when
     there is none. With ``tick``, in pieces of ``tests_per_tick`` visibility tests with a call
-    of it between them (the planner's clock, which may raise to stop the search)."""
+    of it between them (the planner's clock, which may raise to stop the search).
+
+    ``bound`` (with ``tick``): raise :class:`Pruned` once every path left is at least that long
+    (the least estimate of the open nodes, a lower bound, reached it)."""
     sx, sy, tx, ty = float(s[0]), float(s[1]), float(t[0]), float(t[1])
     if tick is None:
         chain = kernels.shortest_path(rings, nodes, sx, sy, tx, ty)
@@ -148,6 +151,10 @@ def _search(kernels: Kernels, rings: RingArrays, nodes: np.ndarray, s: np.ndarra
         else:
             while True:
                 tick()
+                if bound < np.inf and state.cur[0] != -2:  # (-2: still seeding from s)
+                    open_f = state.f[~state.done]
+                    if not len(open_f) or float(open_f.min()) >= bound:
+                        raise Pruned(0.0)
                 chain = kernels.astar_steps(rings, nodes, sx, sy, tx, ty, state,
                                             np.int64(tests_per_tick))
                 if chain[0] != -3:
@@ -387,18 +394,19 @@ class PlaneWorld:
             remaining_m=left)
 
     def exact(self, s: np.ndarray, t: np.ndarray, *,
-              tick: Callable[[], None] | None = None) -> np.ndarray:
+              tick: Callable[[], None] | None = None, bound: float = np.inf) -> np.ndarray:
         """The shortest path among every obstacle of the plane (exact up to the seams, see the
         module docstring).
 
         ``tick`` is called now and then during the search (the planner's clock: it may raise
-        to stop it)."""
+        to stop it); with it, ``bound``: raise :class:`Pruned` as soon as the path cannot be
+        shorter than that."""
         self.core_calls += 1
         nodes = self._all_nodes
         if tick is not None:
             tick()
         p = _search(self.kernels, self.atoms, nodes, np.asarray(s, dtype=float),
-                    np.asarray(t, dtype=float), tick)
+                    np.asarray(t, dtype=float), tick, bound=bound)
         if p is None:
             raise NoPathError("no path in the plane: the target is enclosed or the start is "
                               "boxed in")
