@@ -40,22 +40,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="benchmarks: the paper's Table 2, the Manhattan city, "
-                                     "mission upload, replanning in flight",
+                                     "mission upload, replanning in flight, path quality",
                        description="Reproduce the paper's Table 2 protocol (random scenarios "
                                    "of 50..200 obstacles, 10 each) and print it beside the "
                                    "paper's figures; optionally the Manhattan city, the "
                                    "upload benchmark and replanning in flight (the daemon on "
                                    "the mock, one flight per scenario and trigger for every "
-                                   "10 --runs). Writes JSON with --json.")
-    b.add_argument("--suite", choices=("table2", "manhattan", "upload", "replan", "all"),
+                                   "10 --runs), or the planners' path lengths against a "
+                                   "near-optimal reference (--suite quality, not part of "
+                                   "'all': about 15 minutes, --quick about 7). Writes JSON "
+                                   "with --json.")
+    b.add_argument("--suite", choices=("table2", "manhattan", "upload", "replan", "quality",
+                                       "all"),
                    default="table2")
     b.add_argument("--sizes", type=number_list(int, at_least=0),
-                   default=(50, 75, 100, 125, 150, 175, 200), metavar="N,N,...", help="obstacle counts (Table 2: 50,75,...,200)")
+                   default=_TABLE2_SIZES, metavar="N,N,...",
+                   help="obstacle counts (Table 2: 50,75,...,200; quality: 100,200)")
     b.add_argument("--runs", type=number(int, above=0), default=10,
                    help="scenarios per size (Table 2: 10)")
     b.add_argument("--seed", type=int, default=0, help="first seed of the random scenarios")
     b.add_argument("--kind", default="paper", help="scenario kind (planner.generate.KINDS)")
     b.add_argument("--json", dest="json_out", metavar="FILE", help="write the results here")
+    q = b.add_argument_group("--suite quality")
+    q.add_argument("--quick", action="store_true",
+                   help="one scenario per cell (default: two)")
+    q.add_argument("--full", action="store_true",
+                   help="refine the reference (half the spacing) on every scenario, not only "
+                        "on the first of each kind")
+    q.add_argument("--scenarios", type=number(int, above=0), default=None, metavar="N",
+                   help="random scenarios per cell (kind, obstacles, clearance, ceiling)")
+    q.add_argument("--kinds", type=lambda t: tuple(k.strip() for k in t.split(",") if k.strip()),
+                   default=None, metavar="KIND,...",
+                   help="scenario kinds (default: all of planner.generate.KINDS)")
+    q.add_argument("--peers", action=argparse.BooleanOptionalAction, default=None,
+                   help="compare with OMPL's BIT* and RRT* and extremitypathfinder (default: "
+                        "where installed, pip install blovl[peers])")
     b.set_defaults(func=cmd_bench)
 
 
@@ -129,6 +148,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Table 2's sizes, the default of --sizes (a suite with other defaults sees it is not given).
+_TABLE2_SIZES = (50, 75, 100, 125, 150, 175, 200)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench.machine import format_machine, machine_info
 
@@ -164,6 +187,28 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                  progress=lambda line: print(line, file=sys.stderr))
         results["replan"] = r
         print(format_replan_table(r))
+    if args.suite == "quality":
+        from planner.generate import KINDS
+
+        from ..bench import quality as bench_quality
+        from ..errors import BridgeInputError
+
+        opts: dict = {"refine": "all" if args.full else "sample",
+                      "scenarios_per_cell": 1 if args.quick else 2}
+        if args.scenarios is not None:
+            opts["scenarios_per_cell"] = args.scenarios
+        if args.sizes is not _TABLE2_SIZES:
+            opts["sizes"] = args.sizes
+        if args.kinds is not None:
+            bad = [k for k in args.kinds if k not in KINDS]
+            if bad or not args.kinds:
+                raise BridgeInputError(f"--kinds: {', '.join(bad) or 'none given'}: expected "
+                                       f"some of {', '.join(KINDS)}")
+            opts["kinds"] = args.kinds
+        q = bench_quality.quality(peers=args.peers, seed0=args.seed, kernels=kernels(),
+                                  progress=lambda line: print(line, file=sys.stderr), **opts)
+        results["quality"] = q
+        print(bench_quality.format_quality(q))
     if out is not None:
         planner.io.write_json_atomic(out, results)
         print(f"wrote {out}")
