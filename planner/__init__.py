@@ -12,7 +12,8 @@ No sockets, processes, printing or environment; no module-level mutable state. M
 - :mod:`planner.frames` (plane frames), :mod:`planner.sections` (inflation, cross-sections),
   :mod:`planner._kernels` (the 2D geometry: one implementation, compiled by numba or run as
   Python), :mod:`planner.visibility` (Core, BLOVL and the exact search on a plane)
-- :mod:`planner.planners` (blovl2d, blovl3d, vg2d), :mod:`planner.verify` (the independent path
+- :mod:`planner.taut` (the 3D shortening pass), :mod:`planner.planners` (taut3d, the default;
+  blovl2d, blovl3d, vg2d), :mod:`planner.verify` (the independent path
   verification), :mod:`planner.free` (the nearest point outside the clearance),
   :mod:`planner.api` (``plan``, ``PlanCache``, ``warm_up``), :mod:`planner.config` (options)
 

@@ -1,5 +1,5 @@
-"""The planner's 2D geometry: one implementation of each operation, compiled by numba or run as
-plain Python.
+"""The planner's geometry kernels (2D visibility and search, 3D segments against prisms, the
+taut solver): one implementation of each operation, compiled by numba or run as plain Python.
 
 A plan calls the visibility test a few thousand times on small inputs, so the geometry is written
 as loops over scalars, which numba compiles to machine code. The operations (the fields of

@@ -9,7 +9,7 @@ import pytest
 
 MODULES = ["planner", "planner.api", "planner.frames", "planner.free", "planner.generate",
            "planner.geodesy", "planner.geojson", "planner.io", "planner.limits",
-           "planner.progress", "planner.scenario"]
+           "planner.progress", "planner.scenario", "planner.verify"]
 
 
 @pytest.mark.parametrize("name", MODULES)
