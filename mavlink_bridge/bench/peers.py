@@ -94,12 +94,14 @@ def _seed_ompl(seed: int) -> None:
     from ompl import util as ou
 
     # OMPL takes its seed once, before its first random number generator; later calls are
-    # ignored with a warning, so this seeds the first run of a process only
-    ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+    # ignored (with an error message, silenced here), so this seeds the first run of a process
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
     try:
         ou.RNG.setSeed(int(seed))
     except (AttributeError, TypeError, RuntimeError):
         pass
+    finally:
+        ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 
 
 def ompl_path(scenario: Scenario, prisms: Prisms, free: SegmentTest, *, planner: str,

@@ -6,10 +6,10 @@ each planner; every path is verified (:func:`planner.plan` does). The reference
 (:func:`mavlink_bridge.bench.reference.reference_path`) is a visibility graph over Steiner points
 on the obstacles' edges, searched within the ellipsoid that the shortest planner path bounds and
 pulled taut: its own error shows in the refinement (the same scenario at half the spacing), run
-on a sample of the scenarios (``refine="sample"``: the first scenario of each kind) or on all
-(``refine="all"``). A length ratio is the planner's length over the reference's: 1 is optimal;
-a ratio below 1 means the planner beat the reference (the reference's error), and the result
-says so (``beats_reference``).
+on a sample of the scenarios (``refine="sample"``: the first scenario of each kind and size) or
+on all (``refine="all"``). A length ratio is the planner's length over the reference's: 1 is
+optimal; a ratio below 1 means the planner beat the reference (the reference's error), and the
+result says so (``beats_reference``).
 
 Ceilings: ``None`` is the kind's own max_alt (300 m; 200 m with every top above it for
 walls2d); a number is a max_alt below many tops, so that a path must go around where it would
@@ -37,8 +37,8 @@ from planner.sections import inflate
 from . import peers as peer_mod
 from .reference import reference_path, segment_test, taut_backend
 
-__all__ = ["CEILING_M", "CEILING_TARGET_BELOW_M", "QUALITY_PLANNERS", "QUICK", "format_quality",
-           "quality"]
+__all__ = ["CEILING_M", "CEILING_TARGET_BELOW_M", "DEFAULT_SCENARIOS", "QUALITY_PLANNERS",
+           "QUICK_SCENARIOS", "format_quality", "quality"]
 
 #: The planners compared, when present in planner.config.PLANNERS.
 QUALITY_PLANNERS: tuple[str, ...] = ("taut3d", "blovl3d", "blovl2d", "vg2d")
@@ -49,8 +49,10 @@ CEILING_M = 120.0
 #: Under a ceiling the target is lowered to this far below it (the paper's is at 150 m).
 CEILING_TARGET_BELOW_M = 20.0
 
-#: ``--quick``: one scenario per cell.
-QUICK: dict = {"scenarios_per_cell": 1}
+#: Scenarios per cell: by default (about 15 minutes on a quiet 2-core machine with the peers)
+#: and with ``--quick`` (about 7).
+DEFAULT_SCENARIOS = 4
+QUICK_SCENARIOS = 2
 
 #: A ratio below 1 by more than this is a planner beating the reference.
 _BEAT_TOL = 1e-9
@@ -102,18 +104,25 @@ def _peer_runs(scenario, kernels: str, budgets: Sequence[float], seed: int,
         free = segment_test(prisms, kernels=kernels, scenario=scenario)
         for name in peer_mod.OMPL_PLANNERS:
             for b in budgets:
-                r = peer_mod.ompl_path(scenario, prisms, free, planner=name, budget_s=b,
-                                       seed=seed)
+                try:
+                    r = peer_mod.ompl_path(scenario, prisms, free, planner=name, budget_s=b,
+                                           seed=seed)
+                except Exception as exc:  # noqa: BLE001 - a peer's crash is its result
+                    r = {"solved": False, "time_s": 0.0, "crashed": f"{type(exc).__name__}: "
+                                                                   f"{exc}"}
                 r.pop("waypoints", None)
                 r["min_obstacle_distance_m"] = _finite(r.get("min_obstacle_distance_m"))
                 ok = r.get("solved") and r.get("simplified_verified")
                 r.update({"ok": bool(ok), "length_m": r.get("simplified_length_m"),
                           "raw_length_m": r.get("length_m")})
                 if not r.get("solved"):
-                    r["error"] = f"no solution within {b:g} s"
+                    r["error"] = r.pop("crashed", f"no solution within {b:g} s")
                 out[f"{name} {b:g}s"] = r
     if have.get("extremitypathfinder") and peer_mod.is_2d(scenario, prisms):
-        r = peer_mod.extremity_path(scenario, prisms)
+        try:
+            r = peer_mod.extremity_path(scenario, prisms)
+        except Exception as exc:  # noqa: BLE001 - a peer's crash is its result
+            r = {"solved": False, "error": f"{type(exc).__name__}: {exc}", "time_s": 0.0}
         r.pop("waypoints", None)
         r["ok"] = bool(r.get("solved") and r.get("verified"))
         if vg2d and vg2d.get("ok") and r["ok"]:
@@ -137,7 +146,8 @@ def _ratios(runs: dict, ref_len: float | None) -> list[str]:
 def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 200),
             clearances: Sequence[float] = (0.0, 5.0),
             ceilings: Sequence[float | None] = (None, CEILING_M),
-            scenarios_per_cell: int = 2, planners: Sequence[str] = QUALITY_PLANNERS,
+            scenarios_per_cell: int = DEFAULT_SCENARIOS,
+            planners: Sequence[str] = QUALITY_PLANNERS,
             peers: bool | None = None, peer_budgets_s: Sequence[float] = (0.1, 1.0),
             spacing_m: float = 5.0, refine: str = "sample", seed0: int = 0,
             kernels: str = "auto", progress: Callable[[str], object] | None = None) -> dict:
@@ -155,7 +165,7 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
     peer_budgets_s : OMPL's time budgets, seconds.
     spacing_m : the reference's Steiner point spacing, metres.
     refine : "sample" (the reference again at half the spacing for the first scenario of each
-        kind), "all" or "none".
+        kind and size), "all" or "none".
     progress : called with a line per scenario.
 
     Result keys: ``protocol``, ``spacing_m``, ``kernels``, ``taut_backend``, ``warm_up_s``,
@@ -183,7 +193,7 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
     warm_s = warm_up(kernels=kernels)
     cells = _cells(kinds, sizes, clearances, ceilings)
     rows = []
-    refined_kinds: set[str] = set()
+    refined: set[tuple[str, int]] = set()
     total = len(cells) * scenarios_per_cell
     for kind, n, clearance, ceiling in cells:
         for j in range(scenarios_per_cell):
@@ -207,8 +217,8 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
                     d = ref.to_dict()
                     d.pop("waypoints")
                     row["reference"] = d
-                    if refine == "all" or (refine == "sample" and kind not in refined_kinds):
-                        refined_kinds.add(kind)
+                    if refine == "all" or (refine == "sample" and (kind, n) not in refined):
+                        refined.add((kind, n))
                         fine = reference_path(s, upper_bound_m=upper, spacing_m=spacing_m / 2,
                                               kernels=kernels)
                         row["refinement"] = {
@@ -382,5 +392,8 @@ def format_quality(result: dict) -> str:
     failed = [r["name"] for r in result["scenarios"] if "error" in r["reference"]]
     if failed:
         lines.append(f"no reference for: {', '.join(failed)}")
+    lines.append("med s: wall time of planner.plan (inflation, planning, verification); OMPL: "
+                 "its solve; closest m: the path's closest approach to an obstacle (- : none "
+                 "within the clearance + 1 m)")
     lines.append(f"{result['time_s']:.0f} s in all; warm-up {result['warm_up_s']:.1f} s")
     return "\n".join(lines)

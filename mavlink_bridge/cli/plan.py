@@ -63,10 +63,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--json", dest="json_out", metavar="FILE", help="write the results here")
     q = b.add_argument_group("--suite quality")
     q.add_argument("--quick", action="store_true",
-                   help="one scenario per cell (default: two)")
+                   help="two scenarios per cell (default: four)")
     q.add_argument("--full", action="store_true",
                    help="refine the reference (half the spacing) on every scenario, not only "
-                        "on the first of each kind")
+                        "on the first of each kind and size")
     q.add_argument("--scenarios", type=number(int, above=0), default=None, metavar="N",
                    help="random scenarios per cell (kind, obstacles, clearance, ceiling)")
     q.add_argument("--kinds", type=lambda t: tuple(k.strip() for k in t.split(",") if k.strip()),
@@ -194,7 +194,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from ..errors import BridgeInputError
 
         opts: dict = {"refine": "all" if args.full else "sample",
-                      "scenarios_per_cell": 1 if args.quick else 2}
+                      "scenarios_per_cell": (bench_quality.QUICK_SCENARIOS if args.quick else
+                                             bench_quality.DEFAULT_SCENARIOS)}
         if args.scenarios is not None:
             opts["scenarios_per_cell"] = args.scenarios
         if args.sizes is not _TABLE2_SIZES:

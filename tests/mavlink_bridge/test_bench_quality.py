@@ -70,7 +70,7 @@ def test_tiny_run_has_the_documented_keys(tiny):
     assert {"length_m", "graph_length_m", "points", "spacing_m", "upper_bound_m",
             "edges_tested", "time_s", "backend"} <= set(ref)
     assert ref["length_m"] <= ref["upper_bound_m"] + 1e-6
-    # the sample refinement runs on the first scenario of each kind
+    # the sample refinement runs on the first scenario of each kind and size
     assert len(tiny["refinement"]) == 1 and tiny["refinement"][0]["spacings_m"] == [
         tiny["spacing_m"], tiny["spacing_m"] / 2]
     (cell,) = tiny["cells"]
@@ -135,7 +135,8 @@ def test_cli_quality_runs_the_same_function(tmp_path, monkeypatch, capsys):
     assert cli.main(["bench", "--suite", "quality", "--quick", "--sizes", "10", "--kinds",
                      "paper", "--no-peers", "--json", str(out)]) == 0
     (kw,) = calls
-    assert kw["scenarios_per_cell"] == 1 and kw["sizes"] == (10,) and kw["kinds"] == ("paper",)
+    assert kw["scenarios_per_cell"] == bench_quality.QUICK_SCENARIOS
+    assert kw["sizes"] == (10,) and kw["kinds"] == ("paper",)
     assert kw["peers"] is False and kw["refine"] == "sample"
     doc = json.loads(out.read_text())
     assert doc["machine"]["reference_loop_ms"] > 0
