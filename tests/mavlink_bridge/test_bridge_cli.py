@@ -373,9 +373,12 @@ def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
     # its debug log
     m = Mock("ardupilot", "--delay-ms", "200", "-vv")
     try:
+        # blovl3d: its path has more waypoints than taut3d's, so the upload is long enough
+        # to be interrupted half-way
         proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "upload",
                                  str(scenario_file(tmp_path)), "--connect", m.url,
-                                 "--wait", "10"], stdout=subprocess.PIPE,
+                                 "--planner", "blovl3d", "--wait", "10"],
+                                stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         try:
             # the vehicle has replaced its first items: the upload is under way, with more
