@@ -4,6 +4,8 @@ flown track in the scenario's frame. Every wait is for a line or a message, with
 
 The log is followed with Linux inotify: a wait sleeps in ``select`` until the process writes
 to the log (or exits), and never polls the file on a timer.
+
+:func:`fly_each_flavour` flies a test's flight on both autopilots at the same time.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +33,28 @@ from planner.geodesy import wgs84_to_enu
 from sitl_mock.track import read_track
 
 ORIGIN = Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
+FLAVOURS = ("ardupilot", "px4")
+
+
+def fly_each_flavour(flight: Callable[..., None], tmp_path: Path, **each: dict) -> None:
+    """``flight(flavour=..., tmp_path=..., **{name: each[name][flavour]})`` for every flavour at
+    the same time, each in a thread with a folder of its own under ``tmp_path`` (so its own
+    mock, ports, processes and files). The flights run in real time and mostly wait for the
+    vehicle, so both take about as long as one. Fails after both have ended, naming the
+    flavour of each failure (the first one's traceback chained)."""
+    folders = {f: tmp_path / f for f in FLAVOURS}
+    for folder in folders.values():
+        folder.mkdir()
+    with ThreadPoolExecutor(max_workers=len(FLAVOURS), thread_name_prefix="flight") as pool:
+        running = {f: pool.submit(flight, flavour=f, tmp_path=folders[f],
+                                  **{name: values[f] for name, values in each.items()})
+                   for f in FLAVOURS}
+        failed = {f: job.exception() for f, job in running.items()}
+    failed = {f: exc for f, exc in failed.items() if exc is not None}
+    if failed:
+        raise AssertionError("\n\n".join(f"[{f}] {type(exc).__name__}: {exc}"
+                                          for f, exc in failed.items())
+                             ) from next(iter(failed.values()))
 
 
 def small_scenario(path: Path, *, n: int = 25, seed: int = 2, start=(20, 15, 20),

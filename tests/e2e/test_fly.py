@@ -4,7 +4,10 @@ station and MAVSDK as other clients, and the mock's own flown track as the judge
 
 The speedup stays at 5 or below for the flights that replan, so that the vehicle moves only a
 few metres per replan, and one flight runs at speedup 1 through the arming refusals. Every wait
-is for a line, a message or a process, with a timeout.
+is for a line, a message or a process, with a timeout. The flights run in real time and mostly
+wait, so some run side by side: a test that flies both autopilots flies them at the same time
+(:func:`tests.e2e.flying.fly_each_flavour`), and ``blovl demo`` flies beside the other tests
+(the fixture ``demo_run``; its test is the module's last).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -29,6 +33,7 @@ from tests.e2e.flying import (
     Relay,
     clear_point,
     flown_track,
+    fly_each_flavour,
     last_path,
     small_scenario,
 )
@@ -55,35 +60,11 @@ def now_position(fly: FlyProcess) -> np.ndarray:
                      if "telemetry" in r and r["telemetry"]["enu_m"] is not None][-1])
 
 
-def test_blovl_demo_flies_through_wind_and_a_pop_up_and_writes_its_picture(tmp_path):
-    """The README's first command (ArduPilot, wind, a pop-up halfway), checked against the
-    track the mock flew."""
-    work = tmp_path / "work"
-    # at 15 m/s instead of the demo's 10 (the speedup stays 5), to keep the suite short
-    run = subprocess.run([sys.executable, "-m", "mavlink_bridge", "demo", "--workdir",
-                          str(work), "--plot", str(tmp_path / "demo.png"), "--speed", "15"],
-                         capture_output=True, text=True, timeout=180, check=False,
-                         cwd=tmp_path)
-    out = run.stdout + run.stderr
-    assert run.returncode == 0, out
-    assert "arrived at the target" in out and "pop-up obstacle" in out
-    assert re.search(r"demo: replan \(blocked", out), out
-    assert re.search(r"closest approach [\d.]+ m", out)
-    png = (tmp_path / "demo.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
-    scenario = planner.load_scenario(DEMO_MISSION)
-    pop = json.loads((work / "obstacles.json").read_text())["obstacles"]
-    obstacles = [*scenario.obstacles, *(Obstacle.from_dict(o) for o in pop)]
-    flown = flown_track(work / "track.jsonl")
-    assert point_prism_distance(flown, obstacles).min() >= scenario.clearance - 1.0
-    np.testing.assert_allclose(flown[-1], scenario.target, atol=4.0)
+def test_fly_replans_round_a_pop_up_and_flies_to_a_new_target(tmp_path):
+    fly_each_flavour(_pop_up_then_a_new_target, tmp_path)
 
 
-FLAVOURS = ["ardupilot", "px4"]
-
-
-@pytest.mark.parametrize("flavour", FLAVOURS)
-def test_fly_replans_round_a_pop_up_and_flies_to_a_new_target(flavour, tmp_path):
+def _pop_up_then_a_new_target(flavour, tmp_path):
     scenario_file = tmp_path / "s.json"
     s = small_scenario(scenario_file)
     obstacles_file = tmp_path / "obstacles.json"
@@ -122,8 +103,11 @@ def test_fly_replans_round_a_pop_up_and_flies_to_a_new_target(flavour, tmp_path)
     np.testing.assert_allclose(flown[-1], new_target, atol=4.0)
 
 
-@pytest.mark.parametrize("flavour", FLAVOURS)
-def test_link_loss_is_survived_and_a_restart_carries_on_the_flight(flavour, tmp_path):
+def test_link_loss_is_survived_and_a_restart_carries_on_the_flight(tmp_path):
+    fly_each_flavour(_link_loss_then_a_restart, tmp_path)
+
+
+def _link_loss_then_a_restart(flavour, tmp_path):
     scenario_file = tmp_path / "s.json"
     s = small_scenario(scenario_file)
     track = tmp_path / "track.jsonl"
@@ -170,8 +154,11 @@ def test_link_loss_is_survived_and_a_restart_carries_on_the_flight(flavour, tmp_
     assert seq >= 4
 
 
-@pytest.mark.parametrize("flavour", FLAVOURS)
-def test_a_mode_change_by_the_pilot_makes_it_stand_back(flavour, gcs, tmp_path):
+def test_a_mode_change_by_the_pilot_makes_it_stand_back(gcs_each, tmp_path):
+    fly_each_flavour(_a_mode_change_by_the_pilot, tmp_path, gcs=gcs_each)
+
+
+def _a_mode_change_by_the_pilot(flavour, gcs, tmp_path):
     scenario_file = tmp_path / "s.json"
     small_scenario(scenario_file)
     port = free_udp_port()
@@ -195,8 +182,11 @@ def test_a_mode_change_by_the_pilot_makes_it_stand_back(flavour, gcs, tmp_path):
     assert "pilot took over" in fly.output
 
 
-@pytest.mark.parametrize("flavour", FLAVOURS)
-def test_another_ground_station_uploading_with_mavsdk_makes_it_stand_back(flavour, tmp_path):
+def test_another_ground_station_uploading_with_mavsdk_makes_it_stand_back(tmp_path):
+    fly_each_flavour(_another_ground_station_uploading_with_mavsdk, tmp_path)
+
+
+def _another_ground_station_uploading_with_mavsdk(flavour, tmp_path):
     from mavsdk import ComponentType, Configuration, ConnectionResult, Mavsdk
     from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
 
@@ -232,8 +222,11 @@ def test_another_ground_station_uploading_with_mavsdk_makes_it_stand_back(flavou
     assert "another ground station" in fly.output
 
 
-@pytest.mark.parametrize("flavour", FLAVOURS)
-def test_an_obstacle_it_cannot_avoid_commands_hold_and_exits_3(flavour, gcs, tmp_path):
+def test_an_obstacle_it_cannot_avoid_commands_hold_and_exits_3(gcs_each, tmp_path):
+    fly_each_flavour(_an_obstacle_it_cannot_avoid, tmp_path, gcs=gcs_each)
+
+
+def _an_obstacle_it_cannot_avoid(flavour, gcs, tmp_path):
     scenario_file = tmp_path / "s.json"
     s = small_scenario(scenario_file)
     obstacles_file = tmp_path / "obstacles.json"
@@ -260,7 +253,9 @@ def test_an_obstacle_it_cannot_avoid_commands_hold_and_exits_3(flavour, gcs, tmp
 
 def test_a_flight_at_speedup_1_arms_through_the_refusals(tmp_path):
     scenario_file = tmp_path / "s.json"
-    s = small_scenario(scenario_file, n=3, seed=4, start=(10, 5, 10), target=(60, 40, 12),
+    # a short hop (32 m): what needs speedup 1 is arming through the refusals in real time; the
+    # flights among obstacles are the other tests'
+    s = small_scenario(scenario_file, n=3, seed=4, start=(10, 5, 10), target=(35, 25, 12),
                        area_m=80.0)
     port = free_udp_port()
     with running_mock("--link", f"udpout:127.0.0.1:{port}", "--flavour", "px4",
@@ -274,3 +269,53 @@ def test_a_flight_at_speedup_1_arms_through_the_refusals(tmp_path):
     assert refused and "Preflight Fail" in refused[0], fly.output
     assert fly.events("arrived")
     np.testing.assert_allclose(fly.events("arrived")[0]["position"], s.target, atol=4.0)
+
+
+DEMO_TEST = "test_blovl_demo_flies_through_wind_and_a_pop_up_and_writes_its_picture"
+DEMO_TIMEOUT_S = 180.0
+
+
+@pytest.fixture(scope="module", autouse=True)
+def demo_run(request, _warm_kernels, tmp_path_factory):
+    """The README's first command, ``blovl demo``, started when this module's first test
+    begins (the kernels in the cache by then), so that it flies beside the other tests' flights:
+    it is a process of its own and mostly waits for its vehicle. Its test, the module's last,
+    waits for it and checks what it did. Not started when that test is not selected."""
+    if not any(item.name == DEMO_TEST for item in request.session.items):
+        yield None
+        return
+    folder = tmp_path_factory.mktemp("demo")
+    stdout, stderr = folder / "stdout.txt", folder / "stderr.txt"
+    with open(stdout, "w", encoding="utf-8") as out, open(stderr, "w", encoding="utf-8") as err:
+        # at 15 m/s instead of the demo's 10 (the speedup stays 5), to keep the suite short
+        proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "demo", "--workdir",
+                                 str(folder / "work"), "--plot", str(folder / "demo.png"),
+                                 "--speed", "15"], stdout=out, stderr=err, cwd=folder)
+    started = time.monotonic()
+    try:
+        yield proc, started, folder
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_blovl_demo_flies_through_wind_and_a_pop_up_and_writes_its_picture(demo_run):
+    """The README's first command (ArduPilot, wind, a pop-up halfway), checked against the
+    track the mock flew. It ran beside this module's other tests (``demo_run``)."""
+    proc, started, tmp_path = demo_run
+    work = tmp_path / "work"
+    returncode = proc.wait(timeout=max(0.0, DEMO_TIMEOUT_S - (time.monotonic() - started)))
+    out = (tmp_path / "stdout.txt").read_text() + (tmp_path / "stderr.txt").read_text()
+    assert returncode == 0, out
+    assert "arrived at the target" in out and "pop-up obstacle" in out
+    assert re.search(r"demo: replan \(blocked", out), out
+    assert re.search(r"closest approach [\d.]+ m", out)
+    png = (tmp_path / "demo.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+    scenario = planner.load_scenario(DEMO_MISSION)
+    pop = json.loads((work / "obstacles.json").read_text())["obstacles"]
+    obstacles = [*scenario.obstacles, *(Obstacle.from_dict(o) for o in pop)]
+    flown = flown_track(work / "track.jsonl")
+    assert point_prism_distance(flown, obstacles).min() >= scenario.clearance - 1.0
+    np.testing.assert_allclose(flown[-1], scenario.target, atol=4.0)

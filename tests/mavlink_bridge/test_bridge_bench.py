@@ -39,15 +39,15 @@ def test_benchmark_runs_against_the_mock(flavour):
 
 @pytest.mark.network
 def test_replan_benchmark_times_every_replan_of_both_triggers(tmp_path, monkeypatch, capsys):
-    # one small scenario (in place of the 150-obstacle one), one flight per trigger, flown
-    # faster than the default
+    # one small scenario (in place of the 150-obstacle one; a path of about 330 m, room for
+    # several pop-ups and drifts), one flight per trigger, flown faster than the default
     import planner
     import planner.generate
 
     origin = planner.Origin(lat_deg=47.397742, lon_deg=8.545594, alt_m=488.0)
     city = tmp_path / "city.json"
     planner.save_scenario(planner.generate.random_scenario(
-        n=25, seed=2, area_m=350.0, start=(20, 15, 20), target=(320, 300, 50), origin=origin),
+        n=25, seed=2, area_m=350.0, start=(20, 15, 20), target=(220, 200, 40), origin=origin),
         city)
     monkeypatch.setattr(bench_replan, "_scenario_file", lambda name: city)
     small = functools.partial(bench_replan.run_replan_benchmark, scenarios=("demo-150",),

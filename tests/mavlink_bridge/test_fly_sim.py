@@ -134,10 +134,26 @@ def ahead_on_path(d: Director, metres: float) -> np.ndarray:
 
 # -- whole flights ------------------------------------------------------------------------
 
+@pytest.fixture(scope="module")
+def plain_flight():
+    """``plain_flight(flavour)``: a Flight with the defaults and no trigger, and its exit code;
+    flown once per flavour for every test that looks at it (the fake clock and the seeds make
+    it the same flight each time). Those tests only read it."""
+    flown: dict[str, tuple[Flight, int]] = {}
+
+    def get(flavour: str) -> tuple[Flight, int]:
+        if flavour not in flown:
+            f = Flight(flavour)
+            flown[flavour] = (f, f.run())
+        return flown[flavour]
+
+    return get
+
+
 @pytest.mark.parametrize("flavour", FLAVOURS)
-def test_a_whole_flight_arrives_and_keeps_clear(flavour):
-    f = Flight(flavour)
-    assert f.run() == Exit.ARRIVED
+def test_a_whole_flight_arrives_and_keeps_clear(flavour, plain_flight):
+    f, code = plain_flight(flavour)
+    assert code == Exit.ARRIVED
     d = f.director
     assert d.exit[1] == "arrived at the target"
     flown = f.flown_enu()
@@ -483,9 +499,9 @@ def test_home_altitude_off_the_origins_is_refused():
     assert "+12.0 m" in f.director.exit[1]
 
 
-def test_arming_refused_at_first_is_asked_again_saying_why():
-    f = Flight("ardupilot")
-    assert f.run() == Exit.ARRIVED
+def test_arming_refused_at_first_is_asked_again_saying_why(plain_flight):
+    f, code = plain_flight("ardupilot")
+    assert code == Exit.ARRIVED
     refusals = [line for line in f.lines if line.startswith("arming refused")]
     # the mock refuses arming for its first seconds, as ArduPilot does (MAVLINK.md)
     assert refusals and ("PreArm" in refusals[0] or "Arm" in refusals[0])

@@ -239,22 +239,35 @@ def test_bundled_missions(path, name):
     check_plan(s, p)
 
 
+@pytest.fixture(scope="module")
+def manhattan_plan(manhattan):
+    """``manhattan_plan(name)``: the city planned by planner ``name`` with the defaults, once
+    for the tests of this module that look at it (plans are immutable)."""
+    plans: dict[str, planner.Plan] = {}
+
+    def get(name: str) -> planner.Plan:
+        if name not in plans:
+            plans[name] = plan(manhattan, PlannerConfig(planner=name))
+        return plans[name]
+
+    return get
+
+
 @needs_manhattan
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["blovl2d", "blovl3d"])
-def test_manhattan_city(manhattan, name):
-    p = plan(manhattan, PlannerConfig(planner=name))
-    check_plan(manhattan, p)
+def test_manhattan_city(manhattan, manhattan_plan, name):
+    check_plan(manhattan, manhattan_plan(name))
 
 
 @needs_manhattan
 @pytest.mark.slow
 @pytest.mark.skipif(isinstance(_kernels._compiled(), str),
                     reason="without the compiled kernels the exact city graph takes minutes")
-def test_manhattan_exact_2d_is_no_longer_than_blovl2d(manhattan):
+def test_manhattan_exact_2d_is_no_longer_than_blovl2d(manhattan, manhattan_plan):
     """vg2d searches the visibility graph among all 1239 footprints (2349 nodes): its path is the
     shortest of the 2D problem, so blovl2d, with the same altitude profile, is never shorter."""
-    exact = plan(manhattan, PlannerConfig(planner="vg2d"))
+    exact = manhattan_plan("vg2d")
     check_plan(manhattan, exact)
-    blovl = plan(manhattan, PlannerConfig(planner="blovl2d"))
+    blovl = manhattan_plan("blovl2d")
     assert exact.length_m <= blovl.length_m + 1e-6
