@@ -54,7 +54,7 @@ from planner import NoPathError, PlannerConfig
 from planner.errors import VerificationError
 
 from .compare import mission_differences
-from .errors import MissionBuildError
+from .errors import FlyConfigError, MissionBuildError
 from .flight_mission import FlightMission, build_initial, build_replan
 from .mission import FenceOptions, ItemBuilder, MissionOptions, fence_items
 from .modes import GUIDED_MODE, HOLD_MODES, LAND_MODE, MISSION_MODE, set_mode_params
@@ -163,9 +163,9 @@ class FlyConfig:
 
     def __post_init__(self) -> None:
         if self.on_no_path not in SAFE_ACTIONS:
-            raise ValueError(f"on_no_path: {self.on_no_path!r} is not one of {SAFE_ACTIONS}")
+            raise FlyConfigError(f"on_no_path: {self.on_no_path!r} is not one of {SAFE_ACTIONS}")
         if self.final not in FINAL_ACTIONS:
-            raise ValueError(f"final: {self.final!r} is not one of {FINAL_ACTIONS}")
+            raise FlyConfigError(f"final: {self.final!r} is not one of {FINAL_ACTIONS}")
 
 
 # -- actions and what comes of them -------------------------------------------------------------

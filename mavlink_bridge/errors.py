@@ -27,6 +27,7 @@ from __future__ import annotations
 __all__ = [
     "BridgeError",
     "BridgeInputError",
+    "FlyConfigError",
     "LinkError",
     "LinkURLError",
     "LocalProtocolError",
@@ -56,6 +57,10 @@ class MissionFileError(BridgeInputError):
 
 class MissionBuildError(BridgeInputError):
     """A plan cannot be turned into mission items (no origin, an option out of range, ...)."""
+
+
+class FlyConfigError(BridgeInputError):
+    """A setting of the companion daemon (``FlyConfig``) is not one it knows."""
 
 
 class LinkURLError(BridgeInputError):

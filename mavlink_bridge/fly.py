@@ -87,13 +87,15 @@ class StopFlag:
 
 
 class Console:
-    """Event lines on ``out``; a live status line on ``err`` when it is a terminal."""
+    """Event lines on ``out``; a live status line on ``err`` when it is a terminal. The
+    defaults are the process's ``sys.stdout`` and ``sys.stderr`` when the console is made (not
+    when this module was imported: they may have been replaced since)."""
 
-    def __init__(self, out: TextIO = sys.stdout, err: TextIO = sys.stderr, *,
+    def __init__(self, out: TextIO | None = None, err: TextIO | None = None, *,
                  live: bool | None = None, quiet_kinds: tuple[str, ...] = ()) -> None:
-        self.out = out
-        self.err = err
-        self.live = err.isatty() if live is None else live
+        self.out = sys.stdout if out is None else out
+        self.err = sys.stderr if err is None else err
+        self.live = self.err.isatty() if live is None else live
         self.quiet_kinds = quiet_kinds
         self._live_shown = False
         self._next_live_s = 0.0

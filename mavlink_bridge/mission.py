@@ -20,7 +20,7 @@ import logging
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from planner.geodesy import enu_to_wgs84
 from .errors import MissionBuildError
 from .protocol import Cmd, Flavour, Frame, MissionItem, MissionType
 from .units import amsl_m, deg_to_e7
+
+if TYPE_CHECKING:
+    from planner import Obstacle, Origin, Plan
 
 __all__ = [
     "ALTITUDE_MODES",
@@ -112,8 +115,8 @@ class MissionOptions:
         object.__setattr__(self, "takeoff", bool(self.takeoff))
 
 
-def _origin_of(plan: Any, origin: Any) -> Any:
-    o = origin if origin is not None else getattr(plan, "origin", None)
+def _origin_of(plan: Plan, origin: Origin | None) -> Origin:
+    o = origin if origin is not None else plan.origin
     if o is None:
         raise MissionBuildError(
             "plan has no geographic origin, so its ENU waypoints have no latitude/longitude; "
@@ -133,7 +136,7 @@ class ItemBuilder:
     ground); relative altitudes are sent above home, so ``z = up - home_up_m``.
     """
 
-    def __init__(self, origin: Any, options: MissionOptions | None = None, *,
+    def __init__(self, origin: Origin, options: MissionOptions | None = None, *,
                  home_up_m: float = 0.0) -> None:
         self.origin = origin
         self.options = options or MissionOptions()
@@ -205,13 +208,13 @@ def finish_items(items: Sequence[MissionItem], *, current: int) -> list[MissionI
     return out
 
 
-def to_mission_items(plan: Any, *, origin: Any = None,
+def to_mission_items(plan: Plan, *, origin: Origin | None = None,
                      options: MissionOptions | None = None) -> list[MissionItem]:
     """Mission items (mission_type 0) for ``plan``; seq = index; exactly one item is current.
 
     Parameters
     ----------
-    plan : a ``planner.Plan`` (or anything with ``waypoints`` (N, 3) ENU metres and ``origin``).
+    plan : a ``planner.Plan`` (``waypoints`` (N, 3) ENU metres, ``origin``).
     origin : overrides ``plan.origin``.
     options : :class:`MissionOptions`.
     """
@@ -272,7 +275,7 @@ class Fence:
     polygons: int = 0
 
 
-def _polygon_items(ring_enu: np.ndarray, origin: Any, command: int) -> list[MissionItem]:
+def _polygon_items(ring_enu: np.ndarray, origin: Origin, command: int) -> list[MissionItem]:
     pts = np.column_stack([ring_enu, np.zeros(len(ring_enu))])
     lla = enu_to_wgs84(pts, origin)
     n = len(lla)
@@ -281,7 +284,8 @@ def _polygon_items(ring_enu: np.ndarray, origin: Any, command: int) -> list[Miss
             for lat, lon, _ in lla]
 
 
-def fence_items(obstacles: Sequence[Any], origin: Any, *, path_enu: Any = None,
+def fence_items(obstacles: Sequence[Obstacle], origin: Origin | None, *,
+                path_enu: Any = None,
                 options: FenceOptions | None = None) -> Fence:
     """Fence exclusion polygons for ``obstacles`` (their footprints, counter-clockwise).
 

@@ -137,6 +137,7 @@ def render_flight_png(scenario: Scenario, *, planned: Sequence[np.ndarray],
     ------
     ValueError : an argument of the wrong shape or with a non-finite number, named with its
         shape (``planned[2]: expected shape (N >= 2, 3), got (5, 2)``).
+    TypeError : an argument that is not a sequence, or a pop-up that is not an Obstacle.
     """
     flight = _Flight(planned, flown, extra_obstacles, replans)
     scene, lines = flight.prepare(scenario)
@@ -318,7 +319,7 @@ class _Flight:
         self.popups = list(_items(extra_obstacles, "extra_obstacles"))
         for i, o in enumerate(self.popups):
             if not isinstance(o, Obstacle):
-                raise ValueError(f"extra_obstacles[{i}]: expected an Obstacle, got "
+                raise TypeError(f"extra_obstacles[{i}]: expected an Obstacle, got "
                                  f"{type(o).__name__}")
         marks = [_points(p, f"replans[{i}]", 1, point=True)
                  for i, p in enumerate(_items(replans, "replans"))]
@@ -363,7 +364,7 @@ class _Flight:
 
 def _items(value: Any, what: str) -> list:
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise ValueError(f"{what}: expected a sequence, got {type(value).__name__}")
+        raise TypeError(f"{what}: expected a sequence, got {type(value).__name__}")
     return list(value)
 
 

@@ -32,7 +32,7 @@ No files are touched here: the functions take and give JSON values (``planner.io
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -48,6 +48,9 @@ from .limits import (
     longitude_deg,
 )
 from .scenario import DEFAULT_CLEARANCE, DEFAULT_MIN_ALT, Obstacle, Origin, Scenario, _label
+
+if TYPE_CHECKING:
+    from .result import Plan
 
 __all__ = ["geojson_document", "path_from_geojson", "scenario_from_geojson"]
 
@@ -224,13 +227,14 @@ def scenario_from_geojson(obj: Any, *, origin: Origin | None = None, **overrides
 
 # -- writing a plan (and its scenario) --------------------------------------------------------
 
-def _ring_lonlat(footprint_enu: np.ndarray, origin: Any) -> list[list[float]]:
+def _ring_lonlat(footprint_enu: np.ndarray, origin: Origin) -> list[list[float]]:
     pts = np.column_stack([footprint_enu, np.zeros(len(footprint_enu))])
     ring = [[float(lon), float(lat)] for lat, lon, _ in enu_to_wgs84(pts, origin)]
     return [*ring, ring[0]]  # closed; the footprint is counter-clockwise, and so is the ring
 
 
-def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> dict:
+def geojson_document(plan: Plan, *, scenario: Scenario | None = None,
+                     origin: Origin | None = None) -> dict:
     """A FeatureCollection: the path (LineString, [lon, lat, alt above the origin]), start and
     target points, and the scenario's obstacles (Polygons with ``base``/``top`` in metres).
 
@@ -245,14 +249,14 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
     (which reads polygons and points, not the path line), so the scenario is read back from the
     same document; :func:`path_from_geojson` reads the path.
     """
-    o = origin or getattr(plan, "origin", None) or getattr(scenario, "origin", None)
+    o = origin or plan.origin or (scenario.origin if scenario is not None else None)
     if o is None:
         raise PlanFileError("geojson: the plan has no geographic origin")
     lla = enu_to_wgs84(np.asarray(plan.waypoints, dtype=float), o)
     coords = [[float(lon), float(lat), float(alt)] for lat, lon, alt in lla]
     feats: list[dict] = [
-        {"type": "Feature", "properties": {"kind": "path", "planner": getattr(plan, "planner", ""),
-                                           "length_m": float(getattr(plan, "length_m", 0.0)),
+        {"type": "Feature", "properties": {"kind": "path", "planner": plan.planner,
+                                           "length_m": float(plan.length_m),
                                            "altitude": "metres above the origin"},
          "geometry": {"type": "LineString", "coordinates": coords}},
         {"type": "Feature", "properties": {"role": "start"},
@@ -260,12 +264,12 @@ def geojson_document(plan: Any, *, scenario: Any = None, origin: Any = None) -> 
         {"type": "Feature", "properties": {"role": "target"},
          "geometry": {"type": "Point", "coordinates": coords[-1]}},
     ]
-    props: dict[str, Any] = {"name": getattr(plan, "scenario_name", "") or "plan",
+    props: dict[str, Any] = {"name": plan.scenario_name or "plan",
                              "origin": {"lat": o.lat_deg, "lon": o.lon_deg, "alt": o.alt_m}}
     if scenario is not None:
         props.update(name=scenario.name, clearance=scenario.clearance, min_alt=scenario.min_alt)
         for key in ("max_alt", "max_climb_deg", "max_descent_deg"):
-            if getattr(scenario, key, None) is not None:
+            if getattr(scenario, key) is not None:
                 props[key] = getattr(scenario, key)
         for ob in scenario.obstacles:
             feats.append({"type": "Feature",

@@ -24,11 +24,14 @@ import math
 import random
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mavlink_bridge.link import Codec, Endpoint, Received, Vehicle, heartbeat_of
 from mavlink_bridge.protocol import MavType, Message
 from sitl_mock.mavlink import Codec as MockCodec
+
+if TYPE_CHECKING:
+    from typing_extensions import Self  # typing's own from Python 3.11
 
 __all__ = ["Channel", "Faults", "SimLink", "SimNet", "vehicle_of"]
 
@@ -224,7 +227,7 @@ class SimLink:
         if self in self.net.clients:
             self.net.clients.remove(self)
 
-    def __enter__(self) -> SimLink:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

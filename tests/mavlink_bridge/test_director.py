@@ -246,3 +246,12 @@ def test_a_position_off_the_path_waits_for_the_interval_but_a_blocked_leg_does_n
     blocked = s.act()
     assert isinstance(blocked, Upload) and blocked.purpose == "blocked"
     assert s.t - s.d.replans[-1].decided_s < 1.0   # sooner than the interval
+
+
+@pytest.mark.parametrize("setting, value", [("on_no_path", "panic"), ("final", "crash")])
+def test_an_unknown_fly_setting_is_an_input_error_naming_it(setting, value):
+    from mavlink_bridge.errors import BridgeInputError, FlyConfigError
+
+    with pytest.raises(FlyConfigError, match=rf"{setting}: '{value}' is not one of") as caught:
+        FlyConfig(**{setting: value})
+    assert isinstance(caught.value, BridgeInputError)

@@ -284,7 +284,7 @@ def test_the_legend_names_every_layer(paper):
                           "flown track (1500 m)", "replan started (3)"]
     assert labels[6].startswith("start (") and labels[7].startswith("target (")
     top, _ = _views(paper, planned=[FINAL])
-    assert [t.get_text() for t in top.get_legend().get_texts()][0].startswith("final plan (")
+    assert top.get_legend().get_texts()[0].get_text().startswith("final plan (")
 
 
 def test_a_track_and_a_plan_far_outside_the_scenario_stay_in_view(paper):
@@ -318,19 +318,30 @@ def test_pop_up_obstacles_are_orange_and_the_others_grey():
     ({"planned": [FINAL, FINAL[:1]]}, r"planned\[1\]: .*\(1, 3\)"),
     ({"planned": [FINAL, [[0, 0, 0], [1, 1, float("nan")]]]}, r"planned\[1\]: .*finite.*\(2, 3\)"),
     ({"planned": [[[0, 0, 0], [1, 1]]]}, r"planned\[0\]"),
-    ({"planned": None}, r"planned: expected a sequence"),
     ({"planned": [FINAL], "flown": FINAL[:, :2]}, r"flown: .*\(6, 2\)"),
     ({"planned": [FINAL], "flown": FINAL[0]}, r"flown: .*\(3,\)"),
     ({"planned": [FINAL], "flown": FINAL + [0.0, 0.0, float("inf")]}, r"flown: .*finite"),
     ({"planned": [FINAL], "replans": [[1.0, 2.0]]}, r"replans\[0\]: .*\(2,\)"),
     ({"planned": [FINAL], "replans": [FINAL[0], [0, float("nan"), 0]]}, r"replans\[1\]: .*finite"),
-    ({"planned": [FINAL], "extra_obstacles": ["tower"]}, r"extra_obstacles\[0\]: .*Obstacle"),
 ])
 def test_bad_inputs_raise_naming_the_argument_and_the_shape(paper, tmp_path, keywords, message):
-    with pytest.raises(ValueError, match=message):
+    _raises_everywhere(ValueError, paper, tmp_path, keywords, message)
+
+
+@pytest.mark.parametrize("keywords, message", [
+    ({"planned": None}, r"planned: expected a sequence"),
+    ({"planned": [FINAL], "extra_obstacles": ["tower"]}, r"extra_obstacles\[0\]: .*Obstacle"),
+])
+def test_arguments_of_the_wrong_type_raise_type_error_naming_them(paper, tmp_path, keywords,
+                                                                  message):
+    _raises_everywhere(TypeError, paper, tmp_path, keywords, message)
+
+
+def _raises_everywhere(error, paper, tmp_path, keywords, message):
+    with pytest.raises(error, match=message):
         render_flight_png(paper, dpi=40, **keywords)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(error, match=message):
         draw_flight_views(None, None, paper, **keywords)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(error, match=message):
         plot_flight(tmp_path / "f.png", paper, **keywords)
     assert list(tmp_path.iterdir()) == []
