@@ -8,10 +8,12 @@
   keep the shortest of those paths, advance to its second waypoint, repeat until at the target.
 - ``vg2d``: the exact shortest path of the 2D problem (the visibility graph among all
   footprints), with the same altitude profile as blovl2d: a baseline to compare BLOVL with.
-- ``taut3d`` (the default): BLOVL3D's path and the exact shortest path of each rotated plane
-  through start and target, each pulled taut in 3D (:mod:`planner.taut`: every bend slides
-  along the obstacle edge it wraps, round corners, and bends no longer needed are dropped); the
-  shortest of them within the climb limits. The only planner that honours
+- ``taut3d`` (the default): BLOVL3D's path, the exact shortest path of each rotated plane
+  through start and target, and paths at a few flight levels (the exact 2D path among the
+  obstacles that reach the level, joined to start and target in vertical planes: over the lower
+  obstacles, round the taller ones), the shortest few pulled taut in 3D (:mod:`planner.taut`:
+  every bend slides along the obstacle edge it wraps, round corners, and bends no longer needed
+  are dropped); the shortest of them within the climb limits. The only planner that honours
   ``max_climb_deg`` / ``max_descent_deg`` (for the others a path that breaks them is no path).
 
 Each returns (waypoints (N, 3), stats). Every leg they produce avoids the inflated obstacles by
@@ -24,6 +26,7 @@ runs on the kernels backend ``config.kernels`` (:func:`planner._kernels.load`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +41,7 @@ from .progress import Budget
 from .result import path_length
 from .scenario import Scenario
 from .sections import Prisms, cross_sections
-from .taut import pull_taut, slopes_ok
+from .taut import pull_taut, segments_free, slopes_ok
 from .visibility import PlaneWorld, Pruned
 
 __all__ = ["plan_blovl2d", "plan_blovl3d", "plan_taut3d", "plan_vg2d"]
@@ -275,14 +278,14 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     return np.array(ps), stats
 
 
-#: The planes of taut3d's exact candidates (with ``PlannerConfig.angles_deg``): every 10
-#: degrees about the base line, the vertical plane included.
+#: The planes of taut3d's exact candidates: every 10 degrees about the base line, the vertical
+#: plane included (the BLOVL3D run inside it uses ``PlannerConfig.angles_deg``).
 TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10))
 
 #: taut3d pulls taut only the candidates within this fraction of the shortest one, and at most
 #: so many of them, the shortest first.
-TAUT_CANDIDATE_SLACK = 0.03
-TAUT_CANDIDATES = 6
+TAUT_CANDIDATE_SLACK = 0.01
+TAUT_CANDIDATES = 5
 
 
 def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: float) -> Prisms:
@@ -305,11 +308,14 @@ def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: floa
 
 
 def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
-                 angle: float, budget: Budget, bound: float) -> np.ndarray | None:
-    """The exact shortest path in the plane through start and target rotated by ``angle``
-    about the base line (among all the cross-sections, within the altitude bounds), in 3D; None
-    where the plane has none, or none shorter than ``bound``."""
-    s, t = scenario.start, scenario.target
+                 angle: float, budget: Budget, bound: float, s: np.ndarray | None = None,
+                 t: np.ndarray | None = None) -> np.ndarray | None:
+    """The exact shortest path from ``s`` to ``t`` (default: the scenario's start and target)
+    in the plane through them rotated by ``angle`` about the line between them (among all the
+    cross-sections, within the altitude bounds), in 3D; None where the plane has none, or none
+    shorter than ``bound``."""
+    s = scenario.start if s is None else s
+    t = scenario.target if t is None else t
     frame = rotate3d(base_plane(s, t), angle)
     sections = cross_sections(prisms, frame, kernels=kernels)
     world = PlaneWorld(sections.rings, node_ok=_altitude_filter(frame, scenario),
@@ -326,10 +332,127 @@ def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kern
     return w
 
 
+#: taut3d's level candidates: at most so many flight levels (see :func:`_level_candidates`).
+TAUT_LEVELS = 8
+
+#: Of those, at most so many with the shortest 2D paths are joined to start and target.
+TAUT_LEVEL_LEGS = 4
+
+#: A level lies this far above the inflated top it clears (metres).
+_LEVEL_ABOVE_M = 1e-3
+
+#: Where a leg meets a level path, it ends this far short of the corner (metres), on the free
+#: 2D segment that leads to it, so that the corner is not on the leg's own plane's boundary.
+_LEG_SHORT_M = 1e-3
+
+
+def _levels(scenario: Scenario, prisms: Prisms) -> list[float]:
+    """Flight levels for the level candidates: just above the inflated tops of the prisms
+    (those above the lower endpoint and within the altitude bounds), at most ``TAUT_LEVELS``
+    of them spread over the ranks of those tops, the highest always among them; and the
+    ceiling itself when there is one (over everything lower than it)."""
+    lo = max(float(scenario.start[2]), float(scenario.target[2]), float(scenario.min_alt))
+    hi = math.inf if scenario.max_alt is None else float(scenario.max_alt)
+    tops = np.unique(prisms.top[(prisms.top > lo) & (prisms.top + _LEVEL_ABOVE_M < hi)])
+    tops = tops + _LEVEL_ABOVE_M
+    if len(tops) > TAUT_LEVELS:
+        tops = tops[np.unique(np.linspace(len(tops) - 1, 0, TAUT_LEVELS).round().astype(int))]
+    levels = [float(z) for z in tops]
+    if math.isfinite(hi) and hi > lo:
+        levels.append(hi)
+    return sorted(set(levels))
+
+
+def _level_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
+                z: float, budget: Budget, bound: float) -> np.ndarray | None:
+    """The exact 2D path from the start's (x, y) to the target's at level ``z`` among the
+    prisms that reach it (the lower ones are flown over), (N, 2) with N >= 3; None where that
+    is a straight line (no level path: the plane candidates have it), where the start or the
+    target lies under a prism that reaches it, or no path shorter than ``bound``."""
+    keep = np.nonzero((prisms.base < z) & (prisms.top > z))[0]
+    if not len(keep):
+        return None
+    polygons = prisms.polygons[keep]
+    s2, t2 = scenario.start[:2], scenario.target[:2]
+    ends = shapely.points(np.stack([s2, t2]))
+    if np.any(shapely.intersects(polygons[:, None], ends[None, :])):
+        return None
+    world = PlaneWorld(polygons, extension=config.extension, kernels=kernels)
+    try:
+        path2 = world.exact(s2.copy(), t2.copy(), tick=lambda: budget.tick(0), bound=bound)
+    except PlanningLimitError:
+        raise
+    except (NoPathError, Pruned):
+        return None
+    return path2 if len(path2) >= 3 else None
+
+
+def _leg(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
+         budget: Budget, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """A path from ``p`` to ``q``: the exact one in the vertical plane through them, or else
+    straight up (or down) from the lower to the other's height and then level. That second
+    path lies in the same plane, so the first is no longer: only the prisms within the
+    ellipsoid of its length are cut."""
+    if p[2] <= q[2]:
+        elbow = np.stack([p, np.array([p[0], p[1], q[2]]), q])
+    else:
+        elbow = np.stack([p, np.array([q[0], q[1], p[2]]), q])
+    if float(np.hypot(*(q[:2] - p[:2]))) > 1e-9:
+        bound = path_length(elbow) + 1e-6
+        w = _plane_exact(scenario, _within_ellipsoid(prisms, p, q, bound), config, kernels,
+                         90.0, budget, bound, p, q)
+        if w is not None:
+            return w
+    return elbow
+
+
+def _short_of(corner: np.ndarray, towards: np.ndarray) -> np.ndarray:
+    d = towards - corner
+    n = float(np.linalg.norm(d))
+    return corner + d * min(_LEG_SHORT_M / n, 0.5) if n > 0 else corner
+
+
+def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
+                      kernels: Kernels, budget: Budget, bound: Callable[[], float]
+                      ) -> Iterator[tuple[str, np.ndarray]]:
+    """Paths that fly over the lower obstacles and round the taller ones: for each flight
+    level (:func:`_levels`), the exact 2D path at that level among the prisms that reach it,
+    its corners at the level, joined to the start and the target by legs in the vertical
+    planes through them (over what lies between: :func:`_leg`). No plane through start and
+    target holds such a path where it goes over some obstacles and round others."""
+    s, t = scenario.start, scenario.target
+    rise = float(abs(t[2] - s[2]))
+    found = []
+    for z in _levels(scenario, prisms):
+        budget.tick(0)
+        # a 3D path of horizontal length h is at least hypot(h, rise) long
+        b = bound()
+        path2 = _level_path(scenario, prisms, config, kernels, z, budget,
+                            math.sqrt(max(b * b - rise * rise, 0.0)) + 1e-6)
+        if path2 is not None:
+            found.append((math.hypot(path_length(path2), rise), z, path2))
+    # the legs cost more than the level paths: only for the most promising ones
+    found.sort(key=lambda f: f[0])
+    for lower, z, path2 in found[:TAUT_LEVEL_LEGS]:
+        if lower > bound():
+            break
+        corners = np.column_stack([path2[1:-1], np.full(len(path2) - 2, z)])
+        first = _short_of(corners[0], np.array([s[0], s[1], z]))
+        last = _short_of(corners[-1], np.array([t[0], t[1], z]))
+        w = np.concatenate([_leg(scenario, prisms, config, kernels, budget, s, first), corners,
+                            _leg(scenario, prisms, config, kernels, budget, last, t)])
+        # (the legs' planes and the level keep the altitude bounds; a straight climb from an
+        # endpoint, where its leg's plane has no path, may pass under an overhang)
+        if np.all(segments_free(prisms, w[:-1], w[1:], kernels=kernels)):
+            yield f"level {z:.1f} m", w
+
+
 def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                 budget: Budget | None = None) -> tuple[np.ndarray, dict]:
-    """BLOVL3D's path and the exact path of each rotated plane through start and target, each
-    pulled taut in 3D (:func:`planner.taut.pull_taut`); the shortest of them."""
+    """BLOVL3D's path, the exact path of each rotated plane through start and target, and the
+    level candidates (over the lower obstacles, round the taller: :func:`_level_candidates`);
+    the shortest few of them pulled taut in 3D (:func:`planner.taut.pull_taut`), and the
+    shortest of those."""
     budget = budget or Budget(config.planner)
     kernels = load_kernels(config.kernels)
     candidates: list[tuple[str, np.ndarray]] = []
@@ -350,12 +473,27 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     if candidates and np.all(slopes_ok(candidates[0][1][:-1], candidates[0][1][1:], scenario)):
         bound = path_length(candidates[0][1]) + 1e-6
     near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
-    for angle in sorted(set(config.angles_deg) | set(TAUT_PLANE_ANGLES_DEG)):
+    # only the candidates within the slack of the shortest one (within the climb limits) are
+    # pulled taut, so each search may stop as soon as it cannot come within it
+    shortest = [bound]
+
+    def keep(name: str, w: np.ndarray | None) -> None:
+        if w is None:
+            return
+        length = path_length(w)
+        if length <= shortest[0] * (1.0 + TAUT_CANDIDATE_SLACK):
+            candidates.append((name, w))
+            if length < shortest[0] and np.all(slopes_ok(w[:-1], w[1:], scenario)):
+                shortest[0] = length
+
+    for angle in TAUT_PLANE_ANGLES_DEG:
         budget.tick(0)
-        w = _plane_exact(scenario, near, config, kernels, angle, budget,
-                         bound * (1.0 + TAUT_CANDIDATE_SLACK))
-        if w is not None and path_length(w) <= bound * (1.0 + TAUT_CANDIDATE_SLACK):
-            candidates.append((f"plane {angle:g} deg", w))
+        keep(f"plane {angle:g} deg",
+             _plane_exact(scenario, near, config, kernels, angle, budget,
+                          shortest[0] * (1.0 + TAUT_CANDIDATE_SLACK)))
+    for name, w in _level_candidates(scenario, near, config, kernels, budget,
+                                     lambda: shortest[0] * (1.0 + TAUT_CANDIDATE_SLACK)):
+        keep(name, w)
     if not candidates:
         raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
                           "a path (" + "; ".join(errors) + ")")
@@ -374,9 +512,15 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     # and it shortens a path by a few per cent at most: the candidates far longer than the
     # shortest cannot win
     raw = np.array([path_length(w) for _, w in level])
-    order = [int(i) for i in np.argsort(raw, kind="stable")[:TAUT_CANDIDATES]
-             if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK)]
-    candidates = [level[i] for i in order]
+    # several planes often give the same path (where it bends on the same edges): one of each
+    seen: set[bytes] = set()
+    candidates = []
+    for i in np.argsort(raw, kind="stable"):
+        key = np.round(level[i][1], 3).tobytes()
+        if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK) and key not in seen:
+            seen.add(key)
+            candidates.append(level[i])
+    candidates = candidates[:TAUT_CANDIDATES]
     best = None
     for name, w in candidates:
         budget.tick(0)
@@ -385,6 +529,9 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         among = near if path_length(w) <= bound else prisms
         taut = pull_taut(among, w, scenario=scenario, kernels=kernels)
         length = path_length(taut)
+        if length > bound and not np.all(segments_free(prisms, taut[:-1], taut[1:],
+                                                        kernels=kernels)):
+            continue  # it left the ellipsoid, where the candidate's search saw no obstacle
         if best is None or length < best[2] - 1e-9:
             best = (name, taut, length)
     if best is None:

@@ -230,10 +230,19 @@ def _oblique_sections(prisms: Prisms, frame: PlaneFrame, out: _Collect, kernels:
         lo = (prisms.base[ii] - o[2]) / gn
         hi = (prisms.top[ii] - o[2]) / gn
         qr_polys = shapely.transform(prisms.polygons[ii], lambda c: (c - oxy) @ rot)
+        # the footprint between the plane's heights of the base and the top: whole where it
+        # lies within them (a building taller than the plane over all of it), none where it
+        # lies beyond them, and only the ones across a bound are clipped
+        r_lo, r_hi = shapely.bounds(qr_polys)[:, [1, 3]].T
+        whole = (r_lo >= lo) & (r_hi <= hi)
+        cross = ~whole & (r_hi > lo) & (r_lo < hi)
         big = 1e7
-        boxes = shapely.box(-big, lo, big, hi)
-        clipped = shapely.intersection(qr_polys, boxes)
-        parts, pidx = shapely.get_parts(clipped, return_index=True)
+        clipped = qr_polys.copy()
+        clipped[cross] = shapely.intersection(qr_polys[cross],
+                                              shapely.box(-big, lo[cross], big, hi[cross]))
+        keep = whole | cross
+        parts, pidx = shapely.get_parts(clipped[keep], return_index=True)
+        pidx = np.nonzero(keep)[0][pidx]
         is_poly = shapely.get_type_id(parts) == 3
         parts, pidx = parts[is_poly], pidx[is_poly]
         coords, ring_idx = _polygon_coords(parts)

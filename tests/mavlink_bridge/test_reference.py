@@ -220,3 +220,17 @@ def test_docstring_examples():
 
     result = doctest.testmod(ref_mod, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+@pytest.mark.slow
+def test_taut3d_flies_over_the_low_and_round_the_tall_where_no_plane_holds_the_path():
+    """Non-convex obstacles under a 120 m ceiling, 5 m clearance: the shortest path climbs over
+    the low obstacles near the start and threads round the tall ones, a path no plane through
+    start and target holds (the plane candidates alone came to 7.4 % over the reference here).
+    taut3d's level candidates find it: within 0.2 % of a reference at 20 m spacing."""
+    from mavlink_bridge.bench.quality import _scenario
+
+    s = _scenario("nonconvex", 200, 5.0, 120.0, 1)
+    p = plan(s, PlannerConfig(planner="taut3d"))
+    r = reference_path(s, upper_bound_m=p.length_m, spacing_m=20.0)
+    assert p.length_m <= 1.002 * r.length_m, (p.length_m, r.length_m)

@@ -237,3 +237,23 @@ def test_planners_that_ignore_the_limit_say_which_one_honours_it():
                  obstacles=[box(1, 40, -300, 60, 300, 30)])
     with pytest.raises(NoPathError, match="blovl3d does not plan for the climb limits.*taut3d"):
         plan(s, PlannerConfig(planner="blovl3d"))
+
+
+def test_flight_levels_are_just_over_the_tops_above_the_endpoints_and_the_ceiling():
+    from planner.planners import TAUT_LEVELS, _levels
+    from planner.sections import inflate
+
+    tops = [30.0, 50.0, 70.0, 90.0, 110.0, 130.0, 150.0, 170.0, 190.0, 210.0, 230.0]
+    obstacles = [Obstacle(id=i, footprint=[[100 * i, 10], [100 * i + 20, 10],
+                                           [100 * i + 20, 30], [100 * i, 30]], base=0, top=t)
+                 for i, t in enumerate(tops)]
+    s = Scenario(start=[-50, 0, 20], target=[1200, 0, 60], obstacles=obstacles, clearance=0,
+                 max_alt=200)
+    levels = _levels(s, inflate(s.obstacles, 0.01))
+    # above both endpoints (60 m) and below the ceiling: 70..190 m, inflated by 1 cm
+    eligible = [t + 0.01 for t in tops if 60 < t + 0.01 < 200]
+    assert levels[-1] == 200.0  # the ceiling: over everything lower
+    assert len(levels) <= TAUT_LEVELS + 1
+    assert max(eligible) + 1e-3 == pytest.approx(levels[-2])  # the highest top always
+    for z in levels[:-1]:
+        assert any(z == pytest.approx(t + 1e-3) for t in eligible), z
