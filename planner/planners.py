@@ -280,7 +280,7 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
 
 #: The planes of taut3d's exact candidates: every 10 degrees about the base line, the vertical
 #: plane included (the BLOVL3D run inside it uses ``PlannerConfig.angles_deg``).
-TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10))
+TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10) if a not in (10, 20, 160, 170))
 
 #: taut3d pulls taut only the candidates within this fraction of the shortest one, and at most
 #: so many of them, the shortest first.
@@ -333,10 +333,12 @@ def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kern
 
 
 #: taut3d's level candidates: at most so many flight levels (see :func:`_level_candidates`).
-TAUT_LEVELS = 8
+TAUT_LEVELS = 6
 
-#: Of those, at most so many with the shortest 2D paths are joined to start and target.
+#: Of those, at most so many with the shortest 2D paths are joined to start and target; and of
+#: the raised ones (:func:`_raises`), so many.
 TAUT_LEVEL_LEGS = 4
+TAUT_RAISED_LEGS = 3
 
 #: A level lies this far above the inflated top it clears (metres).
 _LEVEL_ABOVE_M = 1e-3
@@ -348,9 +350,10 @@ _LEG_SHORT_M = 1e-3
 
 def _levels(scenario: Scenario, prisms: Prisms) -> list[float]:
     """Flight levels for the level candidates: just above the inflated tops of the prisms
-    (those above the lower endpoint and within the altitude bounds), at most ``TAUT_LEVELS``
-    of them spread over the ranks of those tops, the highest always among them; and the
-    ceiling itself when there is one (over everything lower than it)."""
+    (those above both endpoints and within the altitude bounds), at most ``TAUT_LEVELS``
+    of them spread over the ranks of those tops, the highest always among them; the ceiling
+    itself when there is one (over everything lower than it); and the higher endpoint's
+    height."""
     lo = max(float(scenario.start[2]), float(scenario.target[2]), float(scenario.min_alt))
     hi = math.inf if scenario.max_alt is None else float(scenario.max_alt)
     tops = np.unique(prisms.top[(prisms.top > lo) & (prisms.top + _LEVEL_ABOVE_M < hi)])
@@ -360,6 +363,8 @@ def _levels(scenario: Scenario, prisms: Prisms) -> list[float]:
     levels = [float(z) for z in tops]
     if math.isfinite(hi) and hi > lo:
         levels.append(hi)
+    # and the higher endpoint's own height: climb (or descend) there first, then fly level
+    levels.append(lo)
     return sorted(set(levels))
 
 
@@ -387,20 +392,50 @@ def _level_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kerne
     return path2 if len(path2) >= 3 else None
 
 
+def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
+    """Heights for the raised candidates: how far the line from start to target must be
+    raised to pass just over the inflated top of each prism (at the prism's place along it),
+    those that keep both raised endpoints within the altitude bounds, at most ``TAUT_LEVELS``
+    of them spread over their ranks, the highest always among them. None where start and
+    target are at one height (then the flight levels are the same paths)."""
+    s, t = scenario.start, scenario.target
+    if abs(float(t[2] - s[2])) < 1.0 or not len(prisms):
+        return []
+    hi = math.inf if scenario.max_alt is None else float(scenario.max_alt)
+    d = t[:2] - s[:2]
+    dd = float(d @ d)
+    mid = 0.5 * (prisms.bounds[:, :2] + prisms.bounds[:, 2:])
+    f = np.clip((mid - s[:2]) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(mid))
+    up = prisms.top + _LEVEL_ABOVE_M - (s[2] + f * (t[2] - s[2]))
+    up = np.unique(up[(up > 0) & (max(float(s[2]), float(t[2])) + up < hi)])
+    if len(up) > TAUT_LEVELS:
+        up = up[np.unique(np.linspace(len(up) - 1, 0, TAUT_LEVELS).round().astype(int))]
+    return [float(u) for u in up]
+
+
+def _raised_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
+                 up: float, budget: Budget, bound: float) -> np.ndarray | None:
+    """The exact path from start to target both raised by ``up`` in the plane through them
+    that is level across the line (BasePlane's), in 3D, (N, 3) with N >= 3; None where it is
+    straight, or there is none shorter than ``bound``."""
+    rise = np.array([0.0, 0.0, up])
+    w = _plane_exact(scenario, prisms, config, kernels, 0.0, budget, bound,
+                     scenario.start + rise, scenario.target + rise)
+    return w if w is not None and len(w) >= 3 else None
+
+
 def _leg(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
          budget: Budget, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """A path from ``p`` to ``q``: the exact one in the vertical plane through them, or else
     straight up (or down) from the lower to the other's height and then level. That second
-    path lies in the same plane, so the first is no longer: only the prisms within the
-    ellipsoid of its length are cut."""
+    path lies in the same plane, so the first is no longer: the search stops at its length."""
     if p[2] <= q[2]:
         elbow = np.stack([p, np.array([p[0], p[1], q[2]]), q])
     else:
         elbow = np.stack([p, np.array([q[0], q[1], p[2]]), q])
     if float(np.hypot(*(q[:2] - p[:2]))) > 1e-9:
         bound = path_length(elbow) + 1e-6
-        w = _plane_exact(scenario, _within_ellipsoid(prisms, p, q, bound), config, kernels,
-                         90.0, budget, bound, p, q)
+        w = _plane_exact(scenario, prisms, config, kernels, 90.0, budget, bound, p, q)
         if w is not None:
             return w
     return elbow
@@ -421,30 +456,46 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     planes through them (over what lies between: :func:`_leg`). No plane through start and
     target holds such a path where it goes over some obstacles and round others."""
     s, t = scenario.start, scenario.target
-    rise = float(abs(t[2] - s[2]))
-    found = []
+    levels, raised = [], []
     for z in _levels(scenario, prisms):
         budget.tick(0)
         # a 3D path of horizontal length h is at least hypot(h, rise) long
         b = bound()
+        rise = float(abs(t[2] - s[2]))
         path2 = _level_path(scenario, prisms, config, kernels, z, budget,
                             math.sqrt(max(b * b - rise * rise, 0.0)) + 1e-6)
         if path2 is not None:
-            found.append((math.hypot(path_length(path2), rise), z, path2))
-    # the legs cost more than the level paths: only for the most promising ones
-    found.sort(key=lambda f: f[0])
-    for lower, z, path2 in found[:TAUT_LEVEL_LEGS]:
-        if lower > bound():
-            break
-        corners = np.column_stack([path2[1:-1], np.full(len(path2) - 2, z)])
-        first = _short_of(corners[0], np.array([s[0], s[1], z]))
-        last = _short_of(corners[-1], np.array([t[0], t[1], z]))
+            levels.append((f"level {z:.1f} m",
+                           np.column_stack([path2[1:-1], np.full(len(path2) - 2, z)])))
+    for up in _raises(scenario, prisms):
+        budget.tick(0)
+        w = _raised_path(scenario, prisms, config, kernels, up, budget, bound())
+        if w is not None:
+            raised.append((f"raised {up:.1f} m", w[1:-1]))
+
+    # the legs cost more than the level paths: only for the most promising of each kind, by
+    # the length with straight legs (no longer than any legs)
+    def straight(corners: np.ndarray) -> float:
+        return path_length(np.concatenate([s[None], corners, t[None]]))
+
+    def level(corners: np.ndarray) -> float:  # a 3D path over that 2D length is no shorter
+        return math.hypot(path_length(corners[:, :2]) + float(np.hypot(*(corners[0, :2] - s[:2])))
+                          + float(np.hypot(*(t[:2] - corners[-1, :2]))), float(t[2] - s[2]))
+
+    best = []
+    for found, key, most in ((levels, level, TAUT_LEVEL_LEGS), (raised, straight,
+                                                                 TAUT_RAISED_LEGS)):
+        found.sort(key=lambda f: key(f[1]))
+        best += [f for f in found[:most] if straight(f[1]) <= bound()]
+    for name, corners in best:
+        first = _short_of(corners[0], np.array([s[0], s[1], corners[0][2]]))
+        last = _short_of(corners[-1], np.array([t[0], t[1], corners[-1][2]]))
         w = np.concatenate([_leg(scenario, prisms, config, kernels, budget, s, first), corners,
                             _leg(scenario, prisms, config, kernels, budget, last, t)])
         # (the legs' planes and the level keep the altitude bounds; a straight climb from an
         # endpoint, where its leg's plane has no path, may pass under an overhang)
         if np.all(segments_free(prisms, w[:-1], w[1:], kernels=kernels)):
-            yield f"level {z:.1f} m", w
+            yield name, w
 
 
 def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,

@@ -45,6 +45,10 @@ _SOLVE_SWEEPS = np.int64(20000)
 #: Rounds of solve, go round corners, drop bends.
 _ROUNDS = 12
 
+#: A solve whose segments would enter obstacles goes part of the way: half, a quarter, ... at
+#: most so many halvings.
+_PART_STEPS = 8
+
 # the kinds of edge a bend may slide along
 _FIXED, _VERTICAL, _TOP, _BOTTOM = 0, 1, 2, 3
 
@@ -290,16 +294,17 @@ class _Taut:
             wraps = {int(i): self.wrap(pts[i], pts[i + 1], int(hit[i])) for i in bad
                      if hit[i] >= 0}
             if all(wraps.get(int(i)) is not None for i in bad):
-                before_len = path_length(self.pts)
-                old = (self.pts, self.t, self.edge)
-                self._take(pts, t, wraps)
-                if path_length(self.pts) < before_len - 1e-9:
+                if self._try(pts, t, wraps):
                     return True
                 # the detours cost more than the sliding saved: keep the old path, and stop
                 # the bends next to those segments instead
-                self.pts, self.t, self.edge = old
                 stuck = bad
             else:
+                # part of the way: the length is convex in the t's, so every point between
+                # the old t's and the solved ones is shorter than the old; the farthest one
+                # whose segments are fine (or each bend round the one prism it enters there)
+                if self._part_way(old_t, t, a, d, movable):
+                    return True
                 stuck = np.array([i for i in bad if wraps.get(int(i)) is None], dtype=int)
             # freeze the bends at both ends of every segment that is not fine, and solve again
             before = int(movable.sum())
@@ -308,6 +313,38 @@ class _Taut:
             movable[0] = movable[-1] = False
             if int(movable.sum()) == before:
                 break
+        return False
+
+    def _try(self, pts: np.ndarray, t: np.ndarray,
+             wraps: dict[int, tuple[_Edge, float] | None]) -> bool:
+        """Take the path ``pts`` (with the wraps) where it is shorter than the current one;
+        whether it was taken."""
+        before_len = path_length(self.pts)
+        old = (self.pts, self.t, self.edge)
+        self._take(pts, t, wraps)
+        if path_length(self.pts) < before_len - 1e-9:
+            return True
+        self.pts, self.t, self.edge = old
+        return False
+
+    def _part_way(self, old_t: np.ndarray, new_t: np.ndarray, a: np.ndarray, d: np.ndarray,
+                  movable: np.ndarray) -> bool:
+        """Move the movable bends from ``old_t`` towards ``new_t`` as far as the segments stay
+        fine, halving the step up to ``_PART_STEPS`` times; where a step makes each bad
+        segment enter one prism that a bend round it avoids, take those bends. Whether the
+        path moved."""
+        step = 1.0
+        for _ in range(_PART_STEPS):
+            step *= 0.5
+            t = old_t + step * (new_t - old_t)
+            pts = self.pts.copy()
+            pts[movable] = a[movable] + t[movable, None] * d[movable]
+            good, hit = self.check(pts[:-1], pts[1:])
+            bad = np.nonzero(~good)[0]
+            wraps = {int(i): self.wrap(pts[i], pts[i + 1], int(hit[i])) for i in bad
+                     if hit[i] >= 0}
+            if all(wraps.get(int(i)) is not None for i in bad):
+                return self._try(pts, t, wraps)
         return False
 
     def _take(self, pts: np.ndarray, t: np.ndarray,

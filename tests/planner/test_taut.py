@@ -239,7 +239,7 @@ def test_planners_that_ignore_the_limit_say_which_one_honours_it():
         plan(s, PlannerConfig(planner="blovl3d"))
 
 
-def test_flight_levels_are_just_over_the_tops_above_the_endpoints_and_the_ceiling():
+def test_flight_levels_over_the_tops_above_the_endpoints_the_ceiling_and_the_higher_end():
     from planner.planners import TAUT_LEVELS, _levels
     from planner.sections import inflate
 
@@ -252,8 +252,32 @@ def test_flight_levels_are_just_over_the_tops_above_the_endpoints_and_the_ceilin
     levels = _levels(s, inflate(s.obstacles, 0.01))
     # above both endpoints (60 m) and below the ceiling: 70..190 m, inflated by 1 cm
     eligible = [t + 0.01 for t in tops if 60 < t + 0.01 < 200]
+    assert levels[0] == 60.0  # the higher endpoint's height: climb first, then level
     assert levels[-1] == 200.0  # the ceiling: over everything lower
-    assert len(levels) <= TAUT_LEVELS + 1
+    assert len(levels) <= TAUT_LEVELS + 2
     assert max(eligible) + 1e-3 == pytest.approx(levels[-2])  # the highest top always
-    for z in levels[:-1]:
+    for z in levels[1:-1]:
         assert any(z == pytest.approx(t + 1e-3) for t in eligible), z
+
+
+def test_raises_lift_the_line_just_over_the_tops_within_the_ceiling():
+    from planner.planners import TAUT_LEVELS, _raises
+    from planner.sections import inflate
+
+    # the line climbs from 20 m at x = 0 to 120 m at x = 1000: at the centre of box i (x =
+    # 100 i + 10) it is at 21 + 10 i m; a box of top 70 at i = 2 is 29 m over it
+    tops = [40.0, 50.0, 70.0, 60.0, 75.0, 100.0, 130.0, 150.0, 200.0]
+    obstacles = [Obstacle(id=i, footprint=[[100 * i, 10], [100 * i + 20, 10],
+                                           [100 * i + 20, 30], [100 * i, 30]], base=0, top=t)
+                 for i, t in enumerate(tops)]
+    s = Scenario(start=[0, 0, 20], target=[1000, 0, 120], obstacles=obstacles, clearance=0,
+                 max_alt=180)
+    ups = _raises(s, inflate(s.obstacles, 0.0))
+    over = [t + 1e-3 - (21 + 10 * i) for i, t in enumerate(tops)]
+    # raised by more than 0 and the target (120 m) stays under the ceiling (180 m)
+    eligible = sorted(u for u in over if 0 < u < 60)
+    assert 0 < len(ups) <= TAUT_LEVELS
+    assert ups[-1] == pytest.approx(eligible[-1])
+    for u in ups:
+        assert any(u == pytest.approx(e) for e in eligible), u
+    assert _raises(s.replace(target=[1000, 0, 20.5]), inflate(s.obstacles, 0.0)) == []
