@@ -54,7 +54,7 @@ from planner import NoPathError, PlannerConfig
 from planner.errors import VerificationError
 
 from .compare import mission_differences
-from .errors import FlyConfigError, MissionBuildError
+from .errors import REPORT_TO, FlyConfigError, MissionBuildError
 from .flight_mission import FlightMission, build_initial, build_replan
 from .mission import FenceOptions, ItemBuilder, MissionOptions, fence_items
 from .modes import GUIDED_MODE, HOLD_MODES, LAND_MODE, MISSION_MODE, set_mode_params
@@ -63,6 +63,7 @@ from .replan import (
     DEFAULT_MARGIN_M,
     Extras,
     FlightPath,
+    HomeClimbError,
     World,
     deviation_m,
     first_blocked,
@@ -105,6 +106,11 @@ SAFE_ACTIONS = ("hold", "rtl", "land")
 FINAL_ACTIONS = ("none", "land", "rtl")
 
 
+def _planner_bug(exc: VerificationError, done: str) -> str:
+    return (f"planner bug: a planned path failed its own verification ({exc}); {done}. Please "
+            f"report it to {REPORT_TO} with the scenario, the obstacle file and the log")
+
+
 class Exit(enum.IntEnum):
     """Exit codes of ``blovl fly`` (the systemd unit restarts only on 1 and 5)."""
 
@@ -114,6 +120,7 @@ class Exit(enum.IntEnum):
     NO_PATH = 3
     STOOD_BACK = 4
     LINK_LOST = 5
+    PLANNER_BUG = 70
     INTERRUPTED = 130
     TERMINATED = 143
 
@@ -598,8 +605,11 @@ class Director:
         except NoPathError as exc:
             self._finish(Exit.NO_PATH, f"no path from home to the target: {exc}", now_s)
             return None
-        except VerificationError as exc:
+        except HomeClimbError as exc:
             self._finish(Exit.BAD_INPUT, f"cannot take off at home: {exc}", now_s)
+            return None
+        except VerificationError as exc:
+            self._finish(Exit.PLANNER_BUG, _planner_bug(exc, "nothing was uploaded"), now_s)
             return None
         plan_s = self.perf() - t0
         mission = build_initial(fp, flavour=self.flavour, build=self._builder())
@@ -882,8 +892,10 @@ class Director:
             else:
                 fp = path_from(self.world, start, config=self.cfg.planner,
                                margin_m=self.cfg.plan_margin_m)
-        except (NoPathError, VerificationError) as exc:
+        except NoPathError as exc:
             return self._no_path(f"no path: {exc} (replanning because {detail})", now_s)
+        except VerificationError as exc:
+            return self._planner_bug(exc, now_s)
         plan_s = self.perf() - t0
         self._pending_extras = False  # this plan has the obstacle file's latest content
         mission = build_replan(self.mission, current_seq=self._seq(), fp=fp,
@@ -1017,9 +1029,11 @@ class Director:
         try:
             fp = path_home(self.world, vs.position_enu, home_enu=home, altitude_m=alt,
                            config=self.cfg.planner, margin_m=self.cfg.plan_margin_m)
-        except (NoPathError, VerificationError) as exc:
+        except NoPathError as exc:
             return self._command_safe("hold", f"{why}, but there is no path home ({exc})",
                                       Exit.NO_PATH, now_s)
+        except VerificationError as exc:
+            return self._planner_bug(exc, now_s)
         self._event("return", f"{why}: {fp.length_m:.0f} m planned home", now_s)
         self.phase = Phase.FOLLOWING
         mission = build_replan(self.mission, current_seq=self._seq(), fp=fp,
@@ -1030,6 +1044,13 @@ class Director:
         return Upload(mission=mission.items, purpose="return")
 
     # no path and safe actions ------------------------------------------------------------------
+
+    def _planner_bug(self, exc: VerificationError, now_s: float) -> Action | None:
+        """A path planned in flight failed its own verification: nothing of it is sent; the
+        vehicle holds, and the exit (70) asks for a report."""
+        why = _planner_bug(exc, "the path was not sent")
+        self._event("planner-bug", why, now_s)
+        return self._command_safe("hold", why, Exit.PLANNER_BUG, now_s)
 
     def _no_path(self, why: str, now_s: float) -> Action | None:
         self._event("no-path", why, now_s)

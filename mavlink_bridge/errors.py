@@ -25,6 +25,7 @@ Low-level errors (sockets, pymavlink) are turned into these at the boundary, ``r
 from __future__ import annotations
 
 __all__ = [
+    "REPORT_TO",
     "BridgeError",
     "BridgeInputError",
     "FlyConfigError",
@@ -41,6 +42,10 @@ __all__ = [
     "UploadError",
     "VerifyMismatch",
 ]
+
+
+#: Where a planner bug (a path that fails its own verification) is reported.
+REPORT_TO = "the blovl maintainers (the project's issue tracker)"
 
 
 class BridgeError(Exception):

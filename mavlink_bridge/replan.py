@@ -38,6 +38,7 @@ __all__ = [
     "DEFAULT_MARGIN_M",
     "Extras",
     "FlightPath",
+    "HomeClimbError",
     "World",
     "deviation_m",
     "first_blocked",
@@ -46,6 +47,11 @@ __all__ = [
     "path_from",
     "path_home",
 ]
+
+class HomeClimbError(VerificationError):
+    """The climb straight up from the vehicle's home comes within the clearance of an
+    obstacle: home is no place to take off from. A fact of the input, not a planner bug."""
+
 
 #: Extra distance beyond the clearance that paths planned in flight keep from obstacles, so
 #: that a vehicle that strays by a little from its line (wind, a turn) stays clear.
@@ -279,8 +285,8 @@ def initial_path(world: World, *, home_enu: Sequence[float],
     """From the ground at home: the climb at home to the start's altitude, a planned leg to the
     scenario's start (when home is not below it), and the planned path to the target.
 
-    Raises NoPathError when no path exists, VerificationError when the climb comes within the
-    clearance of an obstacle.
+    Raises NoPathError when no path exists, HomeClimbError when the climb comes within the
+    clearance of an obstacle, VerificationError when a path fails its verification (a bug).
     """
     t0 = time.perf_counter()
     ground = np.array(home_enu, dtype=float)
@@ -292,8 +298,8 @@ def initial_path(world: World, *, home_enu: Sequence[float],
     try:
         check_segments(np.stack([ground, top]), world.obstacles, world.clearance)
     except VerificationError as exc:
-        raise VerificationError(f"the climb at home {np.round(ground, 2).tolist()}: {exc}"
-                                ) from None
+        raise HomeClimbError(f"the climb at home {np.round(ground, 2).tolist()}: {exc}"
+                             ) from None
     target = world.target
     config_leg = _config(config, _margin(world, start, margin_m))
     legs = [_plan_leg(world, top, start, config_leg)] if \

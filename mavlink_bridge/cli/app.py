@@ -27,7 +27,7 @@ from planner.errors import (
     VerificationError,
 )
 
-from ..errors import BridgeError, BridgeInputError
+from ..errors import REPORT_TO, BridgeError, BridgeInputError
 from . import demo, fly, mission, plan, scenario, sim
 
 __all__ = ["build_parser", "main"]
@@ -35,9 +35,6 @@ __all__ = ["build_parser", "main"]
 
 #: A planner bug (sysexits' EX_SOFTWARE): a path the planner made failed its own verification.
 PLANNER_BUG = 70
-
-#: Where a planner bug is reported.
-REPORT_TO = "the blovl maintainers (the project's issue tracker)"
 
 #: The flag that raises each of the planner's caps.
 _LIMIT_FLAGS = {"max_iterations": "--max-iterations N", "max_time_s": "--max-time S"}

@@ -11,6 +11,8 @@ Exit codes (the systemd unit in ``deploy/`` restarts only on 1 and 5):
 - 4 stood back: the pilot took over, another ground station uploaded a mission, or the vehicle
   flies a mission that is not this daemon's
 - 5 the link was lost for longer than ``--link-timeout`` (the vehicle flies on)
+- 70 a planner bug: a path planned failed its own verification; it was not sent, the vehicle
+  was commanded to hold (in flight), and the message asks for a report
 - 130 / 143 stopped by SIGINT / SIGTERM
 """
 
@@ -129,7 +131,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "telemetry and replan when the path is blocked, the vehicle strays or the "
                     "obstacle file changes. Exit codes: 0 arrived, 1 MAVLink failure, 2 bad "
                     "input, 3 no path (safe action commanded), 4 stood back (pilot or another "
-                    "ground station), 5 link lost.")
+                    "ground station), 5 link lost, 70 planner bug (path not sent, hold commanded).")
     p.add_argument("scenario", help="scenario JSON or GeoJSON, with a geographic origin")
     add_link_args(p)
     add_fly_args(p)

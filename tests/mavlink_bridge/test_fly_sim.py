@@ -673,3 +673,59 @@ def test_the_fence_never_holds_an_obstacle_the_path_flies_over(flavour, tmp_path
     assert f.run(drop) == Exit.ARRIVED
     assert checks and all(crossed == 0 for _, crossed in checks)
     assert all(n > 0 for n, _ in checks)
+
+
+# -- a planner bug in flight: the path is not sent, the vehicle holds, exit 70 -----------------
+
+@pytest.mark.parametrize("flavour", FLAVOURS)
+def test_a_replan_that_fails_its_verification_is_not_sent_holds_and_exits_70(flavour, tmp_path,
+                                                                               monkeypatch):
+    import mavlink_bridge.director as director_mod
+    from planner.errors import VerificationError
+
+    path = tmp_path / "obstacles.json"
+    bug = "segment 3 passes 0.4 m from obstacle p (clearance 5 m)"
+
+    def broken(*args, **kwargs):
+        raise VerificationError(bug)
+
+    def drop(d, now_s):
+        if not path.exists() and halfway(d):
+            monkeypatch.setattr(director_mod, "path_from", broken)
+            path.write_text(json.dumps({"obstacles": [box("p", ahead_on_path(d, 80.0)[:2],
+                                                          15.0, 200.0)]}))
+
+    f = Flight(flavour, obstacle_file=ObstacleFile(path, SCENARIO))
+    assert f.run(drop) == Exit.PLANNER_BUG == 70
+    assert len(f.uploads) == 1  # the initial mission only: nothing of the failed replan
+    assert f.ap.mode.behaviour.name == "HOLD", f.ap.mode  # BRAKE/LOITER, AUTO_LOITER
+    why = f.director.exit[1]
+    assert "planner bug" in why and bug in why and "report" in why
+    assert f.said("planner bug")
+
+
+def test_a_first_path_that_fails_its_verification_exits_70_before_any_upload(monkeypatch):
+    import mavlink_bridge.director as director_mod
+    from planner.errors import VerificationError
+
+    def broken(*args, **kwargs):
+        raise VerificationError("waypoint 2 at 3.00 m is below min_alt 5 m")
+
+    monkeypatch.setattr(director_mod, "initial_path", broken)
+    f = Flight("px4")
+    assert f.run() == Exit.PLANNER_BUG
+    assert f.uploads == [] and not f.ap.armed
+    assert "below min_alt" in f.director.exit[1] and "nothing was uploaded" in f.director.exit[1]
+
+
+def test_a_home_whose_climb_is_blocked_is_bad_input_not_a_bug(monkeypatch):
+    import mavlink_bridge.director as director_mod
+    from mavlink_bridge.replan import HomeClimbError
+
+    def blocked(*args, **kwargs):
+        raise HomeClimbError("the climb at home [0.0, 0.0, 0.0]: passes 1.0 m from obstacle 7")
+
+    monkeypatch.setattr(director_mod, "initial_path", blocked)
+    f = Flight("ardupilot")
+    assert f.run() == Exit.BAD_INPUT
+    assert f.uploads == [] and "cannot take off at home" in f.director.exit[1]
