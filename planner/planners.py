@@ -303,8 +303,7 @@ def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: floa
     keep = np.nonzero(dist(s) + dist(t) <= length)[0]
     if len(keep) == len(prisms):
         return prisms
-    return Prisms.from_rings([prisms.ids[i] for i in keep], [prisms.rings[i] for i in keep],
-                             prisms.base[keep], prisms.top[keep])
+    return prisms.subset(keep)
 
 
 def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
@@ -342,6 +341,10 @@ TAUT_RAISED_LEGS = 3
 
 #: A level lies this far above the inflated top it clears (metres).
 _LEVEL_ABOVE_M = 1e-3
+
+#: Raised candidates are raised by at least this much (metres): less is BasePlane's own plane,
+#: which the plane candidates have, and it is the costliest among buildings.
+_RAISE_MIN_M = 10.0
 
 #: Where a leg meets a level path, it ends this far short of the corner (metres), on the free
 #: 2D segment that leads to it, so that the corner is not on the leg's own plane's boundary.
@@ -407,7 +410,7 @@ def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
     mid = 0.5 * (prisms.bounds[:, :2] + prisms.bounds[:, 2:])
     f = np.clip((mid - s[:2]) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(mid))
     up = prisms.top + _LEVEL_ABOVE_M - (s[2] + f * (t[2] - s[2]))
-    up = np.unique(up[(up > 0) & (max(float(s[2]), float(t[2])) + up < hi)])
+    up = np.unique(up[(up >= _RAISE_MIN_M) & (max(float(s[2]), float(t[2])) + up < hi)])
     if len(up) > TAUT_LEVELS:
         up = up[np.unique(np.linspace(len(up) - 1, 0, TAUT_LEVELS).round().astype(int))]
     return [float(u) for u in up]
@@ -435,7 +438,16 @@ def _leg(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Ker
         elbow = np.stack([p, np.array([q[0], q[1], p[2]]), q])
     if float(np.hypot(*(q[:2] - p[:2]))) > 1e-9:
         bound = path_length(elbow) + 1e-6
-        w = _plane_exact(scenario, prisms, config, kernels, 90.0, budget, bound, p, q)
+        # the shortest path in a vertical plane among the prisms' rectangles goes forward: only
+        # the prisms across the segment between p and q (seen from above) can be in its way
+        lo, hi = np.minimum(p[:2], q[:2]), np.maximum(p[:2], q[:2])
+        box = prisms.bounds
+        near = np.nonzero((box[:, 0] <= hi[0]) & (box[:, 2] >= lo[0]) & (box[:, 1] <= hi[1])
+                          & (box[:, 3] >= lo[1]))[0]
+        near = near[shapely.intersects(prisms.polygons[near],
+                                       shapely.LineString([p[:2], q[:2]]))]
+        w = _plane_exact(scenario, prisms.subset(near), config, kernels, 90.0, budget, bound,
+                         p, q)
         if w is not None:
             return w
     return elbow

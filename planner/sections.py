@@ -63,6 +63,18 @@ class Prisms:
                            base=c(self.base, float), top=c(self.top, float),
                            convex=c(self.convex, bool))
 
+    def subset(self, index: Sequence[int] | np.ndarray) -> Prisms:
+        """The prisms ``index`` (in that order), sharing this set's rings and polygons."""
+        idx = np.asarray(index, dtype=np.int64).reshape(-1)
+        rings = tuple(self.rings[i] for i in idx)
+        counts = self.offsets[idx + 1] - self.offsets[idx]
+        offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        verts = np.concatenate(rings) if rings else np.zeros((0, 2))
+        return type(self)(ids=tuple(self.ids[i] for i in idx), rings=rings,
+                          polygons=self.polygons[idx], base=self.base[idx], top=self.top[idx],
+                          convex=self.convex[idx], verts=verts, offsets=offsets,
+                          bounds=self.bounds[idx])
+
     @classmethod
     def from_rings(cls, ids: Sequence, rings: Sequence[np.ndarray], base: Sequence[float],
                    top: Sequence[float]) -> Prisms:

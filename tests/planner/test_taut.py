@@ -281,3 +281,19 @@ def test_raises_lift_the_line_just_over_the_tops_within_the_ceiling():
     for u in ups:
         assert any(u == pytest.approx(e) for e in eligible), u
     assert _raises(s.replace(target=[1000, 0, 20.5]), inflate(s.obstacles, 0.0)) == []
+
+
+def test_a_subset_of_prisms_is_the_same_as_making_it_anew():
+    from planner.sections import Prisms, inflate
+
+    s = random_scenario(30, seed=5)
+    prisms = inflate(s.obstacles, 1.0)
+    idx = [7, 2, 19, 3]
+    sub = prisms.subset(idx)
+    anew = Prisms.from_rings([prisms.ids[i] for i in idx], [prisms.rings[i] for i in idx],
+                             prisms.base[idx], prisms.top[idx])
+    assert sub.ids == anew.ids and len(sub) == 4
+    for name in ("base", "top", "convex", "verts", "offsets", "bounds"):
+        np.testing.assert_array_equal(getattr(sub, name), getattr(anew, name), err_msg=name)
+    assert all(a.equals(b) for a, b in zip(sub.polygons, anew.polygons))
+    assert len(prisms.subset([])) == 0
