@@ -282,10 +282,10 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
 #: plane included (the BLOVL3D run inside it uses ``PlannerConfig.angles_deg``).
 TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10) if a not in (10, 20, 160, 170))
 
-#: taut3d pulls taut only the candidates within this fraction of the shortest one, and at most
-#: so many of them, the shortest first.
+#: taut3d pulls taut only the candidates within this fraction of the shortest one, and of each
+#: kind at most so many, the shortest first ("plane": BLOVL3D's and the planes').
 TAUT_CANDIDATE_SLACK = 0.01
-TAUT_CANDIDATES = 5
+TAUT_CANDIDATES = {"plane": 3, "level": 2, "raised": 2}
 
 
 def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: float) -> Prisms:
@@ -336,7 +336,7 @@ TAUT_LEVELS = 6
 
 #: Of those, at most so many with the shortest 2D paths are joined to start and target; and of
 #: the raised ones (:func:`_raises`), so many.
-TAUT_LEVEL_LEGS = 4
+TAUT_LEVEL_LEGS = 6
 TAUT_RAISED_LEGS = 3
 
 #: A level lies this far above the inflated top it clears (metres).
@@ -428,16 +428,20 @@ def _raised_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kern
 
 
 def _leg(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
-         budget: Budget, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """A path from ``p`` to ``q``: the exact one in the vertical plane through them, or else
-    straight up (or down) from the lower to the other's height and then level. That second
-    path lies in the same plane, so the first is no longer: the search stops at its length."""
+         budget: Budget, p: np.ndarray, q: np.ndarray, most: float = math.inf
+         ) -> np.ndarray | None:
+    """A path from ``p`` to ``q`` no longer than ``most``: the exact one in the vertical plane
+    through them, or else straight up (or down) from the lower to the other's height and then
+    level. That second path lies in the same plane, so the first is no longer: the search
+    stops at its length (or at ``most``). None where there is none within ``most``."""
     if p[2] <= q[2]:
         elbow = np.stack([p, np.array([p[0], p[1], q[2]]), q])
     else:
         elbow = np.stack([p, np.array([q[0], q[1], p[2]]), q])
+    if float(np.linalg.norm(q - p)) > most:
+        return None
     if float(np.hypot(*(q[:2] - p[:2]))) > 1e-9:
-        bound = path_length(elbow) + 1e-6
+        bound = min(path_length(elbow) + 1e-6, most)
         # the shortest path in a vertical plane among the prisms' rectangles goes forward: only
         # the prisms across the segment between p and q (seen from above) can be in its way
         lo, hi = np.minimum(p[:2], q[:2]), np.maximum(p[:2], q[:2])
@@ -450,7 +454,7 @@ def _leg(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Ker
                          p, q)
         if w is not None:
             return w
-    return elbow
+    return elbow if path_length(elbow) <= most else None
 
 
 def _short_of(corner: np.ndarray, towards: np.ndarray) -> np.ndarray:
@@ -502,8 +506,18 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     for name, corners in best:
         first = _short_of(corners[0], np.array([s[0], s[1], corners[0][2]]))
         last = _short_of(corners[-1], np.array([t[0], t[1], corners[-1][2]]))
-        w = np.concatenate([_leg(scenario, prisms, config, kernels, budget, s, first), corners,
-                            _leg(scenario, prisms, config, kernels, budget, last, t)])
+        # each leg within what the bound leaves it (the other leg at least straight)
+        middle = (path_length(corners) + float(np.linalg.norm(corners[0] - first))
+                  + float(np.linalg.norm(last - corners[-1])))
+        leg1 = _leg(scenario, prisms, config, kernels, budget, s, first,
+                    bound() - middle - float(np.linalg.norm(t - last)))
+        if leg1 is None:
+            continue
+        leg2 = _leg(scenario, prisms, config, kernels, budget, last, t,
+                    bound() - middle - path_length(leg1))
+        if leg2 is None:
+            continue
+        w = np.concatenate([leg1, corners, leg2])
         # (the legs' planes and the level keep the altitude bounds; a straight climb from an
         # endpoint, where its leg's plane has no path, may pass under an overhang)
         if np.all(segments_free(prisms, w[:-1], w[1:], kernels=kernels)):
@@ -563,27 +577,30 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     # the taut pass keeps a segment that is too steep as it is (it only makes moves that keep
     # every segment within the limits), so a candidate too steep somewhere cannot be used
     steep: list[str] = []
-    level = []
+    fine = []
     for name, w in candidates:
         slopes = slopes_ok(w[:-1], w[1:], scenario)
         if np.all(slopes):
-            level.append((name, w))
+            fine.append((name, w))
         else:
             i = int(np.nonzero(~slopes)[0][0])
             steep.append(f"{name}: segment {i} {np.round(w[i], 2).tolist()} -> "
                          f"{np.round(w[i + 1], 2).tolist()}")
     # and it shortens a path by a few per cent at most: the candidates far longer than the
     # shortest cannot win
-    raw = np.array([path_length(w) for _, w in level])
-    # several planes often give the same path (where it bends on the same edges): one of each
+    raw = np.array([path_length(w) for _, w in fine])
+    # several planes often give the same path (where it bends on the same edges): one of each;
+    # the level and raised candidates shorten more in the taut pass than the others (their
+    # legs and levels are far from taut), so the shortest of each pool are taken
     seen: set[bytes] = set()
-    candidates = []
+    pools: dict[str, list[tuple[str, np.ndarray]]] = {kind: [] for kind in TAUT_CANDIDATES}
     for i in np.argsort(raw, kind="stable"):
-        key = np.round(level[i][1], 3).tobytes()
+        key = np.round(fine[i][1], 3).tobytes()
         if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK) and key not in seen:
             seen.add(key)
-            candidates.append(level[i])
-    candidates = candidates[:TAUT_CANDIDATES]
+            kind = fine[i][0].split()[0]
+            pools[kind if kind in pools else "plane"].append(fine[i])
+    candidates = [c for kind, most in TAUT_CANDIDATES.items() for c in pools[kind][:most]]
     best = None
     for name, w in candidates:
         budget.tick(0)

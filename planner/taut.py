@@ -45,6 +45,9 @@ _SOLVE_SWEEPS = np.int64(20000)
 #: Rounds of solve, go round corners, drop bends.
 _ROUNDS = 12
 
+#: The bends round a prism are tried this many at a time, the shortest first.
+_WRAP_BATCH = 4
+
 #: A solve whose segments would enter obstacles goes part of the way: half, a quarter, ... at
 #: most so many halvings.
 _PART_STEPS = 8
@@ -261,15 +264,19 @@ class _Taut:
             return None
         t, length = _bends(p, q, np.array([e.a for e in edges]), np.array([e.d for e in edges]))
         order = np.argsort(length)
-        x = np.array([edges[i].a + t[i] * edges[i].d for i in order])
-        a = np.concatenate([np.repeat(p[None], len(x), axis=0), x])
-        b = np.concatenate([x, np.repeat(q[None], len(x), axis=0)])
-        good = self.ok(a, b)
-        fine = np.nonzero(good[:len(x)] & good[len(x):])[0]
-        if not len(fine):
-            return None
-        i = int(order[fine[0]])
-        return edges[i], float(t[i])
+        # the shortest bends first, a few at a time: the first fine one is taken, and it is
+        # mostly among the first
+        for lo in range(0, len(order), _WRAP_BATCH):
+            part = order[lo:lo + _WRAP_BATCH]
+            x = np.array([edges[i].a + t[i] * edges[i].d for i in part])
+            a = np.concatenate([np.repeat(p[None], len(x), axis=0), x])
+            b = np.concatenate([x, np.repeat(q[None], len(x), axis=0)])
+            good = self.ok(a, b)
+            fine = np.nonzero(good[:len(x)] & good[len(x):])[0]
+            if len(fine):
+                i = int(part[fine[0]])
+                return edges[i], float(t[i])
+        return None
 
     def solve(self) -> bool:
         """Slide the bends to the shortest polyline through their edges, keeping the old place
