@@ -398,7 +398,8 @@ def _level_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kerne
 def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
     """Heights for the raised candidates: how far the line from start to target must be
     raised to pass just over the inflated top of each prism (at the prism's place along it),
-    those that keep both raised endpoints within the altitude bounds, at most ``TAUT_LEVELS``
+    those of at least ``_RAISE_MIN_M`` that keep both raised endpoints within the altitude
+    bounds, at most ``TAUT_LEVELS``
     of them spread over their ranks, the highest always among them. None where start and
     target are at one height (then the flight levels are the same paths)."""
     s, t = scenario.start, scenario.target

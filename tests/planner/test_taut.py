@@ -261,7 +261,7 @@ def test_flight_levels_over_the_tops_above_the_endpoints_the_ceiling_and_the_hig
 
 
 def test_raises_lift_the_line_just_over_the_tops_within_the_ceiling():
-    from planner.planners import TAUT_LEVELS, _raises
+    from planner.planners import _RAISE_MIN_M, TAUT_LEVELS, _raises
     from planner.sections import inflate
 
     # the line climbs from 20 m at x = 0 to 120 m at x = 1000: at the centre of box i (x =
@@ -274,8 +274,9 @@ def test_raises_lift_the_line_just_over_the_tops_within_the_ceiling():
                  max_alt=180)
     ups = _raises(s, inflate(s.obstacles, 0.0))
     over = [t + 1e-3 - (21 + 10 * i) for i, t in enumerate(tops)]
-    # raised by more than 0 and the target (120 m) stays under the ceiling (180 m)
-    eligible = sorted(u for u in over if 0 < u < 60)
+    # raised by at least the least raise and the target (120 m) stays under the ceiling (180 m)
+    eligible = sorted(u for u in over if _RAISE_MIN_M <= u < 60)
+    assert any(0 < u < _RAISE_MIN_M for u in over)  # (one that is left out)
     assert 0 < len(ups) <= TAUT_LEVELS
     assert ups[-1] == pytest.approx(eligible[-1])
     for u in ups:
