@@ -106,7 +106,7 @@ SAFE_ACTIONS = ("hold", "rtl", "land")
 FINAL_ACTIONS = ("none", "land", "rtl")
 
 
-def _planner_bug(exc: VerificationError, done: str) -> str:
+def _bug_message(exc: VerificationError, done: str) -> str:
     return (f"planner bug: a planned path failed its own verification ({exc}); {done}. Please "
             f"report it to {REPORT_TO} with the scenario, the obstacle file and the log")
 
@@ -609,7 +609,7 @@ class Director:
             self._finish(Exit.BAD_INPUT, f"cannot take off at home: {exc}", now_s)
             return None
         except VerificationError as exc:
-            self._finish(Exit.PLANNER_BUG, _planner_bug(exc, "nothing was uploaded"), now_s)
+            self._finish(Exit.PLANNER_BUG, _bug_message(exc, "nothing was uploaded"), now_s)
             return None
         plan_s = self.perf() - t0
         mission = build_initial(fp, flavour=self.flavour, build=self._builder())
@@ -1048,7 +1048,7 @@ class Director:
     def _planner_bug(self, exc: VerificationError, now_s: float) -> Action | None:
         """A path planned in flight failed its own verification: nothing of it is sent; the
         vehicle holds, and the exit (70) asks for a report."""
-        why = _planner_bug(exc, "the path was not sent")
+        why = _bug_message(exc, "the path was not sent")
         self._event("planner-bug", why, now_s)
         return self._command_safe("hold", why, Exit.PLANNER_BUG, now_s)
 

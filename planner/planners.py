@@ -278,9 +278,11 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     return np.array(ps), stats
 
 
-#: The planes of taut3d's exact candidates: every 10 degrees about the base line, the vertical
-#: plane included (the BLOVL3D run inside it uses ``PlannerConfig.angles_deg``).
-TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = tuple(float(a) for a in range(0, 180, 10) if a not in (10, 20, 160, 170))
+#: The planes of taut3d's exact candidates about the base line: BasePlane's own (0) and every 10
+#: degrees from 30 to 150, the vertical plane included. The other near-horizontal ones are left
+#: out: among buildings they are the costliest searches, and the level and raised candidates
+#: cover them. (The BLOVL3D run inside taut3d uses ``PlannerConfig.angles_deg``.)
+TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = (0.0, *(float(a) for a in range(30, 160, 10)))
 
 #: taut3d pulls taut only the candidates within this fraction of the shortest one, and of each
 #: kind at most so many, the shortest first ("plane": BLOVL3D's and the planes').
@@ -351,6 +353,13 @@ _RAISE_MIN_M = 10.0
 _LEG_SHORT_M = 1e-3
 
 
+def _spread(values: np.ndarray, most: int) -> np.ndarray:
+    """At most ``most`` of the sorted ``values``, evenly over their ranks, the last always."""
+    if len(values) <= most:
+        return values
+    return values[np.unique(np.linspace(len(values) - 1, 0, most).round().astype(int))]
+
+
 def _levels(scenario: Scenario, prisms: Prisms) -> list[float]:
     """Flight levels for the level candidates: just above the inflated tops of the prisms
     (those above both endpoints and within the altitude bounds), at most ``TAUT_LEVELS``
@@ -360,10 +369,7 @@ def _levels(scenario: Scenario, prisms: Prisms) -> list[float]:
     lo = max(float(scenario.start[2]), float(scenario.target[2]), float(scenario.min_alt))
     hi = math.inf if scenario.max_alt is None else float(scenario.max_alt)
     tops = np.unique(prisms.top[(prisms.top > lo) & (prisms.top + _LEVEL_ABOVE_M < hi)])
-    tops = tops + _LEVEL_ABOVE_M
-    if len(tops) > TAUT_LEVELS:
-        tops = tops[np.unique(np.linspace(len(tops) - 1, 0, TAUT_LEVELS).round().astype(int))]
-    levels = [float(z) for z in tops]
+    levels = [float(z) for z in _spread(tops + _LEVEL_ABOVE_M, TAUT_LEVELS)]
     if math.isfinite(hi) and hi > lo:
         levels.append(hi)
     # and the higher endpoint's own height: climb (or descend) there first, then fly level
@@ -399,9 +405,8 @@ def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
     """Heights for the raised candidates: how far the line from start to target must be
     raised to pass just over the inflated top of each prism (at the prism's place along it),
     those of at least ``_RAISE_MIN_M`` that keep both raised endpoints within the altitude
-    bounds, at most ``TAUT_LEVELS``
-    of them spread over their ranks, the highest always among them. None where start and
-    target are at one height (then the flight levels are the same paths)."""
+    bounds, at most ``TAUT_LEVELS`` of them spread over their ranks, the highest always among
+    them. None where start and target are at one height (the flight levels are those paths)."""
     s, t = scenario.start, scenario.target
     if abs(float(t[2] - s[2])) < 1.0 or not len(prisms):
         return []
@@ -412,9 +417,7 @@ def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
     f = np.clip((mid - s[:2]) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(mid))
     up = prisms.top + _LEVEL_ABOVE_M - (s[2] + f * (t[2] - s[2]))
     up = np.unique(up[(up >= _RAISE_MIN_M) & (max(float(s[2]), float(t[2])) + up < hi)])
-    if len(up) > TAUT_LEVELS:
-        up = up[np.unique(np.linspace(len(up) - 1, 0, TAUT_LEVELS).round().astype(int))]
-    return [float(u) for u in up]
+    return [float(u) for u in _spread(up, TAUT_LEVELS)]
 
 
 def _raised_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
@@ -469,16 +472,17 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                       ) -> Iterator[tuple[str, np.ndarray]]:
     """Paths that fly over the lower obstacles and round the taller ones: for each flight
     level (:func:`_levels`), the exact 2D path at that level among the prisms that reach it,
-    its corners at the level, joined to the start and the target by legs in the vertical
-    planes through them (over what lies between: :func:`_leg`). No plane through start and
-    target holds such a path where it goes over some obstacles and round others."""
+    its corners at the level; and for each raise (:func:`_raises`) the corners of the raised
+    path (:func:`_raised_path`). The corners are joined to the start and the target by legs in
+    the vertical planes through them (over what lies between: :func:`_leg`). No plane through
+    start and target holds such a path where it goes over some obstacles and round others."""
     s, t = scenario.start, scenario.target
+    rise = float(abs(t[2] - s[2]))
     levels, raised = [], []
     for z in _levels(scenario, prisms):
         budget.tick(0)
         # a 3D path of horizontal length h is at least hypot(h, rise) long
         b = bound()
-        rise = float(abs(t[2] - s[2]))
         path2 = _level_path(scenario, prisms, config, kernels, z, budget,
                             math.sqrt(max(b * b - rise * rise, 0.0)) + 1e-6)
         if path2 is not None:
@@ -496,8 +500,7 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         return path_length(np.concatenate([s[None], corners, t[None]]))
 
     def level(corners: np.ndarray) -> float:  # a 3D path over that 2D length is no shorter
-        return math.hypot(path_length(corners[:, :2]) + float(np.hypot(*(corners[0, :2] - s[:2])))
-                          + float(np.hypot(*(t[:2] - corners[-1, :2]))), float(t[2] - s[2]))
+        return math.hypot(path_length(np.concatenate([s[None], corners, t[None]])[:, :2]), rise)
 
     best = []
     for found, key, most in ((levels, level, TAUT_LEVEL_LEGS), (raised, straight,
@@ -528,7 +531,8 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
 def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                 budget: Budget | None = None) -> tuple[np.ndarray, dict]:
     """BLOVL3D's path, the exact path of each rotated plane through start and target, and the
-    level candidates (over the lower obstacles, round the taller: :func:`_level_candidates`);
+    level and raised candidates (over the lower obstacles, round the taller:
+    :func:`_level_candidates`);
     the shortest few of them pulled taut in 3D (:func:`planner.taut.pull_taut`), and the
     shortest of those."""
     budget = budget or Budget(config.planner)
@@ -553,24 +557,26 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
     # only the candidates within the slack of the shortest one (within the climb limits) are
     # pulled taut, so each search may stop as soon as it cannot come within it
-    shortest = [bound]
+    shortest = bound
+
+    def within() -> float:
+        return shortest * (1.0 + TAUT_CANDIDATE_SLACK)
 
     def keep(name: str, w: np.ndarray | None) -> None:
+        nonlocal shortest
         if w is None:
             return
         length = path_length(w)
-        if length <= shortest[0] * (1.0 + TAUT_CANDIDATE_SLACK):
+        if length <= within():
             candidates.append((name, w))
-            if length < shortest[0] and np.all(slopes_ok(w[:-1], w[1:], scenario)):
-                shortest[0] = length
+            if length < shortest and np.all(slopes_ok(w[:-1], w[1:], scenario)):
+                shortest = length
 
     for angle in TAUT_PLANE_ANGLES_DEG:
         budget.tick(0)
         keep(f"plane {angle:g} deg",
-             _plane_exact(scenario, near, config, kernels, angle, budget,
-                          shortest[0] * (1.0 + TAUT_CANDIDATE_SLACK)))
-    for name, w in _level_candidates(scenario, near, config, kernels, budget,
-                                     lambda: shortest[0] * (1.0 + TAUT_CANDIDATE_SLACK)):
+             _plane_exact(scenario, near, config, kernels, angle, budget, within()))
+    for name, w in _level_candidates(scenario, near, config, kernels, budget, within):
         keep(name, w)
     if not candidates:
         raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "

@@ -295,12 +295,8 @@ class _Taut:
             pts = old_pts.copy()
             t = old_t.copy()
             self.kernels.taut_solve(pts, a, d, t, movable, _SOLVE_TOL_M, _SOLVE_SWEEPS)
-            good, hit = self.check(pts[:-1], pts[1:])
-            bad = np.nonzero(~good)[0]
-            # a segment that now passes through a prism bends round an edge of it instead
-            wraps = {int(i): self.wrap(pts[i], pts[i + 1], int(hit[i])) for i in bad
-                     if hit[i] >= 0}
-            if all(wraps.get(int(i)) is not None for i in bad):
+            bad, wraps, complete = self._wraps(pts)
+            if complete:
                 if self._try(pts, t, wraps):
                     return True
                 # the detours cost more than the sliding saved: keep the old path, and stop
@@ -321,6 +317,17 @@ class _Taut:
             if int(movable.sum()) == before:
                 break
         return False
+
+    def _wraps(self, pts: np.ndarray
+               ) -> tuple[np.ndarray, dict[int, tuple[_Edge, float] | None], bool]:
+        """The segments of ``pts`` that are not fine; for each that passes through a prism,
+        the bend round an edge of it that makes it fine (None where there is none); and
+        whether every bad segment has one."""
+        good, hit = self.check(pts[:-1], pts[1:])
+        bad = np.nonzero(~good)[0]
+        wraps = {int(i): self.wrap(pts[i], pts[i + 1], int(hit[i])) for i in bad
+                 if hit[i] >= 0}
+        return bad, wraps, all(wraps.get(int(i)) is not None for i in bad)
 
     def _try(self, pts: np.ndarray, t: np.ndarray,
              wraps: dict[int, tuple[_Edge, float] | None]) -> bool:
@@ -346,11 +353,8 @@ class _Taut:
             t = old_t + step * (new_t - old_t)
             pts = self.pts.copy()
             pts[movable] = a[movable] + t[movable, None] * d[movable]
-            good, hit = self.check(pts[:-1], pts[1:])
-            bad = np.nonzero(~good)[0]
-            wraps = {int(i): self.wrap(pts[i], pts[i + 1], int(hit[i])) for i in bad
-                     if hit[i] >= 0}
-            if all(wraps.get(int(i)) is not None for i in bad):
+            _, wraps, complete = self._wraps(pts)
+            if complete:
                 return self._try(pts, t, wraps)
         return False
 

@@ -704,28 +704,24 @@ def test_a_replan_that_fails_its_verification_is_not_sent_holds_and_exits_70(fla
     assert f.said("planner bug")
 
 
-def test_a_first_path_that_fails_its_verification_exits_70_before_any_upload(monkeypatch):
-    import mavlink_bridge.director as director_mod
-    from planner.errors import VerificationError
-
-    def broken(*args, **kwargs):
-        raise VerificationError("waypoint 2 at 3.00 m is below min_alt 5 m")
-
-    monkeypatch.setattr(director_mod, "initial_path", broken)
-    f = Flight("px4")
-    assert f.run() == Exit.PLANNER_BUG
-    assert f.uploads == [] and not f.ap.armed
-    assert "below min_alt" in f.director.exit[1] and "nothing was uploaded" in f.director.exit[1]
-
-
-def test_a_home_whose_climb_is_blocked_is_bad_input_not_a_bug(monkeypatch):
+@pytest.mark.parametrize("error, code, said", [
+    ("verification", Exit.PLANNER_BUG, "nothing was uploaded"),  # a planner bug
+    ("home climb", Exit.BAD_INPUT, "cannot take off at home"),    # the input: no bug
+])
+def test_a_first_path_that_fails_its_verification_exits_before_any_upload(error, code, said,
+                                                                           monkeypatch):
     import mavlink_bridge.director as director_mod
     from mavlink_bridge.replan import HomeClimbError
+    from planner.errors import VerificationError
 
-    def blocked(*args, **kwargs):
-        raise HomeClimbError("the climb at home [0.0, 0.0, 0.0]: passes 1.0 m from obstacle 7")
+    kind = VerificationError if error == "verification" else HomeClimbError
+    why = "waypoint 2 at 3.00 m is below min_alt 5 m"
 
-    monkeypatch.setattr(director_mod, "initial_path", blocked)
-    f = Flight("ardupilot")
-    assert f.run() == Exit.BAD_INPUT
-    assert f.uploads == [] and "cannot take off at home" in f.director.exit[1]
+    def failed(*args, **kwargs):
+        raise kind(why)
+
+    monkeypatch.setattr(director_mod, "initial_path", failed)
+    f = Flight("px4")
+    assert f.run() == code
+    assert f.uploads == [] and not f.ap.armed
+    assert why in f.director.exit[1] and said in f.director.exit[1]
