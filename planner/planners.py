@@ -281,11 +281,11 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
 #: The planes of taut3d's exact candidates about the base line: BasePlane's own (0) and every 10
 #: degrees from 30 to 150, the vertical plane included. The other near-horizontal ones are left
 #: out: among buildings they are the costliest searches, and the level and raised candidates
-#: cover them. (The BLOVL3D run inside taut3d uses ``PlannerConfig.angles_deg``.)
+#: cover them. (BLOVL3D, where taut3d falls back on it, uses ``PlannerConfig.angles_deg``.)
 TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = (0.0, *(float(a) for a in range(30, 160, 10)))
 
 #: taut3d pulls taut only the candidates within this fraction of the shortest one, and of each
-#: kind at most so many, the shortest first ("plane": BLOVL3D's and the planes').
+#: kind at most so many, the shortest first ("plane": the planes' and BLOVL3D's).
 TAUT_CANDIDATE_SLACK = 0.01
 TAUT_CANDIDATES = {"plane": 3, "level": 2, "raised": 2}
 
@@ -335,6 +335,10 @@ def _plane_exact(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kern
 
 #: taut3d's level candidates: at most so many flight levels (see :func:`_level_candidates`).
 TAUT_LEVELS = 6
+
+#: and at most so many raises for the raised candidates (see :func:`_raises`): the raised paths
+#: change class at a few metres' difference, so they are sampled more finely.
+TAUT_RAISES = 12
 
 #: Of those, at most so many with the shortest 2D paths are joined to start and target; and of
 #: the raised ones (:func:`_raises`), so many.
@@ -404,9 +408,11 @@ def _level_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kerne
 def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
     """Heights for the raised candidates: how far the line from start to target must be
     raised to pass just over the inflated top of each prism (at the prism's place along it),
-    those of at least ``_RAISE_MIN_M`` that keep both raised endpoints within the altitude
-    bounds, at most ``TAUT_LEVELS`` of them spread over their ranks, the highest always among
-    them. None where start and target are at one height (the flight levels are those paths)."""
+    those of at least ``_RAISE_MIN_M`` that keep the lower raised endpoint under the ceiling
+    (the raised plane's corners above it are left out by its search, the raised endpoints are
+    not flown), at most ``TAUT_RAISES`` of them spread over their ranks, the highest always
+    among them. None where start and target are at one height (the flight levels are those
+    paths)."""
     s, t = scenario.start, scenario.target
     if abs(float(t[2] - s[2])) < 1.0 or not len(prisms):
         return []
@@ -416,8 +422,8 @@ def _raises(scenario: Scenario, prisms: Prisms) -> list[float]:
     mid = 0.5 * (prisms.bounds[:, :2] + prisms.bounds[:, 2:])
     f = np.clip((mid - s[:2]) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(mid))
     up = prisms.top + _LEVEL_ABOVE_M - (s[2] + f * (t[2] - s[2]))
-    up = np.unique(up[(up >= _RAISE_MIN_M) & (max(float(s[2]), float(t[2])) + up < hi)])
-    return [float(u) for u in _spread(up, TAUT_LEVELS)]
+    up = np.unique(up[(up >= _RAISE_MIN_M) & (min(float(s[2]), float(t[2])) + up < hi)])
+    return [float(u) for u in _spread(up, TAUT_RAISES)]
 
 
 def _raised_path(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
@@ -457,7 +463,8 @@ def _leg(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Ker
         w = _plane_exact(scenario, prisms.subset(near), config, kernels, 90.0, budget, bound,
                          p, q)
         if w is not None:
-            return w
+            # (the search may finish before it checks its bound: a longer path is none)
+            return w if path_length(w) <= most else None
     return elbow if path_length(elbow) <= most else None
 
 
@@ -528,36 +535,62 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
             yield name, w
 
 
+#: taut3d's splices (:func:`_splices`): so many rounds at most, and in each so many of the
+#: shortest splices pulled taut.
+TAUT_SPLICE_ROUNDS = 2
+TAUT_SPLICES = 2
+
+
+def _splices(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
+             budget: Budget, w: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """Paths that keep the taut path ``w`` up to one of its bends and go on from there in the
+    vertical plane through that bend and the target (the exact path in it, :func:`_leg`: over
+    what lies between), or come from the start in the vertical plane through it up to the bend
+    and keep ``w`` from there on; the ``TAUT_SPLICES`` shortest of those shorter than ``w``
+    and within the climb limits. They reach the paths that go round some obstacles and then
+    climb over others (above both endpoints, where the flight levels are too high to follow)."""
+    s, t = scenario.start, scenario.target
+    length = path_length(w)
+    run = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(w, axis=0), axis=1))])
+    found = []
+    for i in range(1, len(w) - 1):
+        budget.tick(0)
+        tail = _leg(scenario, prisms, config, kernels, budget, w[i], t, length - run[i] - 1e-6)
+        if tail is not None and len(tail) > 2:
+            found.append((f"on from bend {i}", np.concatenate([w[:i + 1], tail[1:]])))
+        head = _leg(scenario, prisms, config, kernels, budget, s, w[i],
+                    run[i] - 1e-6)
+        if head is not None and len(head) > 2:
+            found.append((f"up to bend {i}", np.concatenate([head[:-1], w[i:]])))
+    found.sort(key=lambda f: path_length(f[1]))
+    # (a leg straight up and then level, where its plane has no path, is not checked: see
+    # :func:`_leg`)
+    return [f for f in found if np.all(slopes_ok(f[1][:-1], f[1][1:], scenario))
+            and np.all(segments_free(prisms, f[1][:-1], f[1][1:], kernels=kernels))
+            ][:TAUT_SPLICES]
+
+
 def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                 budget: Budget | None = None) -> tuple[np.ndarray, dict]:
-    """BLOVL3D's path, the exact path of each rotated plane through start and target, and the
-    level and raised candidates (over the lower obstacles, round the taller:
-    :func:`_level_candidates`);
-    the shortest few of them pulled taut in 3D (:func:`planner.taut.pull_taut`), and the
-    shortest of those."""
+    """The exact path of each rotated plane through start and target, and the level and raised
+    candidates (over the lower obstacles, round the taller: :func:`_level_candidates`); the
+    shortest few of them pulled taut in 3D (:func:`planner.taut.pull_taut`); the shortest of
+    those, spliced with the vertical planes from its bends (:func:`_splices`) and pulled taut
+    again while that shortens it. BLOVL3D runs only where no plane through start and target
+    has a path: its receding horizon changes planes on the way."""
     budget = budget or Budget(config.planner)
     kernels = load_kernels(config.kernels)
     candidates: list[tuple[str, np.ndarray]] = []
     stats: dict = {}
     errors: list[str] = []
-    try:
-        w, stats = plan_blovl3d(scenario, prisms, config, budget)
-        candidates.append(("blovl3d", w))
-    except PlanningLimitError as exc:
-        if exc.limit == "max_time_s":
-            raise
-        errors.append(f"blovl3d: {exc}")
-    except NoPathError as exc:
-        errors.append(f"blovl3d: {exc}")
-    # a path no longer than BLOVL3D's stays inside the ellipsoid with the endpoints as foci and
-    # that length: the obstacles wholly outside it cannot matter to any path that could win
-    bound = math.inf
-    if candidates and np.all(slopes_ok(candidates[0][1][:-1], candidates[0][1][1:], scenario)):
-        bound = path_length(candidates[0][1]) + 1e-6
-    near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
     # only the candidates within the slack of the shortest one (within the climb limits) are
     # pulled taut, so each search may stop as soon as it cannot come within it
-    shortest = bound
+    shortest = math.inf
+    # a path no longer than the shortest so far stays inside the ellipsoid with the endpoints as
+    # foci and that length: the obstacles wholly outside it cannot matter to any path that could
+    # win (the first plane with a path sets it; its search saw every obstacle)
+    bound = math.inf
+    near = prisms
 
     def within() -> float:
         return shortest * (1.0 + TAUT_CANDIDATE_SLACK)
@@ -576,11 +609,29 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         budget.tick(0)
         keep(f"plane {angle:g} deg",
              _plane_exact(scenario, near, config, kernels, angle, budget, within()))
+        if not math.isfinite(bound) and math.isfinite(shortest):
+            bound = shortest + 1e-6
+            near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
+    if not math.isfinite(bound):
+        # no plane through start and target has a path within the climb limits: BLOVL3D's
+        # receding horizon changes planes on the way
+        try:
+            w, stats = plan_blovl3d(scenario, prisms, config, budget)
+            keep("blovl3d", w)
+        except PlanningLimitError as exc:
+            if exc.limit == "max_time_s":
+                raise
+            errors.append(f"blovl3d: {exc}")
+        except NoPathError as exc:
+            errors.append(f"blovl3d: {exc}")
+        if math.isfinite(shortest):
+            bound = shortest + 1e-6
+            near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
     for name, w in _level_candidates(scenario, near, config, kernels, budget, within):
         keep(name, w)
     if not candidates:
-        raise NoPathError("taut3d: neither BLOVL3D nor any plane through start and target has "
-                          "a path (" + "; ".join(errors) + ")")
+        raise NoPathError("taut3d: neither any plane through start and target nor BLOVL3D "
+                          "has a path (" + "; ".join(errors) + ")")
     # the taut pass keeps a segment that is too steep as it is (it only makes moves that keep
     # every segment within the limits), so a candidate too steep somewhere cannot be used
     steep: list[str] = []
@@ -628,6 +679,17 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                           f"climbs or descends too steeply somewhere ({'; '.join(steep)}); "
                           f"taut3d plans no spirals, so a target much higher or lower than "
                           f"the start needs more room or a gentler limit")
+    for _ in range(TAUT_SPLICE_ROUNDS):
+        better = None
+        for name, w in _splices(scenario, near, config, kernels, budget, best[1]):
+            budget.tick(0)
+            taut = pull_taut(near, w, scenario=scenario, kernels=kernels)
+            length = path_length(taut)
+            if length < (best if better is None else better)[2] - 1e-9:
+                better = (f"{best[0]}, {name}", taut, length)
+        if better is None:
+            break
+        best = better
     name, w, _ = best
     stats = dict(stats) if stats else {"iterations": 0, "planes_tried": 0, "core_calls": 0,
                                         "planes": []}

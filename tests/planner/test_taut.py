@@ -261,12 +261,12 @@ def test_flight_levels_over_the_tops_above_the_endpoints_the_ceiling_and_the_hig
 
 
 def test_raises_lift_the_line_just_over_the_tops_within_the_ceiling():
-    from planner.planners import _RAISE_MIN_M, TAUT_LEVELS, _raises
+    from planner.planners import _RAISE_MIN_M, TAUT_RAISES, _raises
     from planner.sections import inflate
 
     # the line climbs from 20 m at x = 0 to 120 m at x = 1000: at the centre of box i (x =
     # 100 i + 10) it is at 21 + 10 i m; a box of top 70 at i = 2 is 29 m over it
-    tops = [40.0, 50.0, 70.0, 60.0, 75.0, 100.0, 130.0, 150.0, 200.0]
+    tops = [40.0, 250.0, 70.0, 60.0, 75.0, 100.0, 130.0, 150.0, 200.0]
     obstacles = [Obstacle(id=i, footprint=[[100 * i, 10], [100 * i + 20, 10],
                                            [100 * i + 20, 30], [100 * i, 30]], base=0, top=t)
                  for i, t in enumerate(tops)]
@@ -274,10 +274,11 @@ def test_raises_lift_the_line_just_over_the_tops_within_the_ceiling():
                  max_alt=180)
     ups = _raises(s, inflate(s.obstacles, 0.0))
     over = [t + 1e-3 - (21 + 10 * i) for i, t in enumerate(tops)]
-    # raised by at least the least raise and the target (120 m) stays under the ceiling (180 m)
-    eligible = sorted(u for u in over if _RAISE_MIN_M <= u < 60)
-    assert any(0 < u < _RAISE_MIN_M for u in over)  # (one that is left out)
-    assert 0 < len(ups) <= TAUT_LEVELS
+    # raised by at least the least raise, and the lower endpoint (20 m) raised stays under the
+    # ceiling (180 m): the box of top 250 is left out
+    eligible = sorted(u for u in over if _RAISE_MIN_M <= u < 160)
+    assert any(0 < u < _RAISE_MIN_M for u in over) and any(u >= 160 for u in over)
+    assert 0 < len(ups) <= TAUT_RAISES
     assert ups[-1] == pytest.approx(eligible[-1])
     for u in ups:
         assert any(u == pytest.approx(e) for e in eligible), u
@@ -298,3 +299,42 @@ def test_a_subset_of_prisms_is_the_same_as_making_it_anew():
         np.testing.assert_array_equal(getattr(sub, name), getattr(anew, name), err_msg=name)
     assert all(a.equals(b) for a, b in zip(sub.polygons, anew.polygons))
     assert len(prisms.subset([])) == 0
+
+
+def test_splices_go_on_over_what_the_path_went_round(kernels):
+    from planner.planners import _splices
+    from planner.progress import Budget
+
+    # a tall box passed round its corner, then a low wide one passed round its far end: from
+    # the first bend the vertical plane to the target goes over the low one, far shorter
+    s = Scenario(start=[0, 0, 20], target=[200, 0, 20], max_alt=150,
+                 obstacles=[box(1, 40, -30, 60, 10, 120), box(2, 120, -60, 140, 60, 30)])
+    pr = inflate(s.obstacles, D)
+    cfg = PlannerConfig()
+    w = np.array([[0, 0, 20], [40 - D, -30 - D, 20], [60 + D, -30 - D, 20],
+                  [120 - D, -60 - D, 20], [140 + D, -60 - D, 20], [200, 0, 20]])
+    assert np.all(segments_free(pr, w[:-1], w[1:], kernels=kernels))
+    found = _splices(s, pr, cfg, kernels, Budget(cfg.planner), w)
+    assert found
+    for name, c in found:
+        assert path_length(c) < path_length(w), name
+        verify_path(s, c)
+    name, c = found[0]
+    assert name == "on from bend 2"
+    np.testing.assert_array_equal(c[:3], w[:3])
+    # the rest lies in the vertical plane through that bend and the target, over the low box
+    d = s.target[:2] - w[2, :2]
+    rel = c[2:, :2] - w[2, :2]
+    assert np.allclose(rel[:, 0] * d[1] - rel[:, 1] * d[0], 0.0, atol=1e-6)
+    assert c[3:-1, 2].max() == pytest.approx(30 + D)
+
+
+def test_falls_back_on_blovl3d_where_no_plane_through_the_endpoints_has_a_path(monkeypatch):
+    from planner import planners
+
+    s = random_scenario(40, seed=3)
+    monkeypatch.setattr(planners, "_plane_exact", lambda *a, **k: None)
+    p = taut(s)
+    assert p.stats.extra["candidate"].startswith("blovl3d")
+    verify_path(s, p.waypoints)
+    assert p.length_m <= plan(s, PlannerConfig(planner="blovl3d")).length_m + 1e-6
