@@ -281,13 +281,16 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
 #: The planes of taut3d's exact candidates about the base line: BasePlane's own (0) and every 10
 #: degrees from 30 to 150, the vertical plane included. The other near-horizontal ones are left
 #: out: among buildings they are the costliest searches, and the level and raised candidates
-#: cover them. (BLOVL3D, where taut3d falls back on it, uses ``PlannerConfig.angles_deg``.)
-TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = (0.0, *(float(a) for a in range(30, 160, 10)))
+#: cover them. The vertical plane comes first: it cuts only what lies under the line between the
+#: endpoints, so its search is the cheapest, and the first path found bounds all the others.
+#: (BLOVL3D, where taut3d falls back on it, uses ``PlannerConfig.angles_deg``.)
+TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = (90.0, 0.0, *(float(a) for a in range(30, 160, 10)
+                                                         if a != 90))
 
 #: taut3d pulls taut only the candidates within this fraction of the shortest one, and of each
 #: kind at most so many, the shortest first ("plane": the planes' and BLOVL3D's).
 TAUT_CANDIDATE_SLACK = 0.01
-TAUT_CANDIDATES = {"plane": 3, "level": 2, "raised": 2}
+TAUT_CANDIDATES = {"plane": 3, "level": 3, "raised": 3}
 
 
 def _within_ellipsoid(prisms: Prisms, s: np.ndarray, t: np.ndarray, length: float) -> Prisms:
@@ -535,33 +538,33 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
             yield name, w
 
 
-#: taut3d's splices (:func:`_splices`): so many rounds at most, and in each so many of the
-#: shortest splices pulled taut.
-TAUT_SPLICE_ROUNDS = 2
+#: taut3d pulls taut so many of the shortest splices (:func:`_splices`).
 TAUT_SPLICES = 2
 
 
 def _splices(scenario: Scenario, prisms: Prisms, config: PlannerConfig, kernels: Kernels,
              budget: Budget, w: np.ndarray) -> list[tuple[str, np.ndarray]]:
-    """Paths that keep the taut path ``w`` up to one of its bends and go on from there in the
-    vertical plane through that bend and the target (the exact path in it, :func:`_leg`: over
-    what lies between), or come from the start in the vertical plane through it up to the bend
-    and keep ``w`` from there on; the ``TAUT_SPLICES`` shortest of those shorter than ``w``
-    and within the climb limits. They reach the paths that go round some obstacles and then
-    climb over others (above both endpoints, where the flight levels are too high to follow)."""
-    s, t = scenario.start, scenario.target
-    length = path_length(w)
-    run = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(w, axis=0), axis=1))])
+    """Paths that keep the taut path ``w`` up to one of its bends and go on from there to the
+    higher endpoint in the vertical plane through them (the exact path in it, :func:`_leg`:
+    over what lies between); the ``TAUT_SPLICES`` shortest of those shorter than ``w`` and
+    within the climb limits. They reach the paths that go round some obstacles and then climb
+    over others (above both endpoints, where the flight levels are too high to follow), where
+    the path must climb anyway. (Splices towards the lower endpoint, and a second round of
+    splices, never shortened a path of the quality benchmark: they are not made.)"""
+    up = float(scenario.target[2]) >= float(scenario.start[2])
+    v = w if up else w[::-1]
+    end = v[-1]
+    length = path_length(v)
+    run = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(v, axis=0), axis=1))])
     found = []
-    for i in range(1, len(w) - 1):
+    for i in range(1, len(v) - 1):
         budget.tick(0)
-        tail = _leg(scenario, prisms, config, kernels, budget, w[i], t, length - run[i] - 1e-6)
-        if tail is not None and len(tail) > 2:
-            found.append((f"on from bend {i}", np.concatenate([w[:i + 1], tail[1:]])))
-        head = _leg(scenario, prisms, config, kernels, budget, s, w[i],
-                    run[i] - 1e-6)
-        if head is not None and len(head) > 2:
-            found.append((f"up to bend {i}", np.concatenate([head[:-1], w[i:]])))
+        rest = _leg(scenario, prisms, config, kernels, budget, v[i], end,
+                    length - run[i] - 1e-6)
+        if rest is not None and len(rest) > 2:
+            c = np.concatenate([v[:i + 1], rest[1:]])
+            found.append((f"on from bend {i}" if up else f"up to bend {len(v) - 1 - i}",
+                          c if up else c[::-1]))
     found.sort(key=lambda f: path_length(f[1]))
     # (a leg straight up and then level, where its plane has no path, is not checked: see
     # :func:`_leg`)
@@ -575,8 +578,8 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     """The exact path of each rotated plane through start and target, and the level and raised
     candidates (over the lower obstacles, round the taller: :func:`_level_candidates`); the
     shortest few of them pulled taut in 3D (:func:`planner.taut.pull_taut`); the shortest of
-    those, spliced with the vertical planes from its bends (:func:`_splices`) and pulled taut
-    again while that shortens it. BLOVL3D runs only where no plane through start and target
+    those, spliced with the vertical planes from its bends to the higher endpoint
+    (:func:`_splices`) and pulled taut again where that shortens it. BLOVL3D runs only where no plane through start and target
     has a path: its receding horizon changes planes on the way."""
     budget = budget or Budget(config.planner)
     kernels = load_kernels(config.kernels)
@@ -679,17 +682,12 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                           f"climbs or descends too steeply somewhere ({'; '.join(steep)}); "
                           f"taut3d plans no spirals, so a target much higher or lower than "
                           f"the start needs more room or a gentler limit")
-    for _ in range(TAUT_SPLICE_ROUNDS):
-        better = None
-        for name, w in _splices(scenario, near, config, kernels, budget, best[1]):
-            budget.tick(0)
-            taut = pull_taut(near, w, scenario=scenario, kernels=kernels)
-            length = path_length(taut)
-            if length < (best if better is None else better)[2] - 1e-9:
-                better = (f"{best[0]}, {name}", taut, length)
-        if better is None:
-            break
-        best = better
+    for name, w in _splices(scenario, near, config, kernels, budget, best[1]):
+        budget.tick(0)
+        taut = pull_taut(near, w, scenario=scenario, kernels=kernels)
+        length = path_length(taut)
+        if length < best[2] - 1e-9:
+            best = (f"{best[0].split(', ')[0]}, {name}", taut, length)
     name, w, _ = best
     stats = dict(stats) if stats else {"iterations": 0, "planes_tried": 0, "core_calls": 0,
                                         "planes": []}

@@ -223,6 +223,8 @@ class _Taut:
         self.scenario = scenario
         self.kernels = kernels
         self.edges = _Edges(prisms, scenario)
+        # the edges of each prism that a wrap round it may bend on (made once per prism)
+        self._round: dict[int, tuple[list[_Edge], np.ndarray, np.ndarray]] = {}
         self.pts = np.array(path, dtype=float)
         self.edge: list[_Edge | None] = [None] + [self.edges.find(p) for p in self.pts[1:-1]] \
             + [None]
@@ -257,17 +259,23 @@ class _Taut:
     def wrap(self, p: np.ndarray, q: np.ndarray, k: int) -> tuple[_Edge, float] | None:
         """The shortest bend on an edge of prism ``k`` (vertical, top or bottom) that takes
         the segment p -> q round it with both new segments fine; None where there is none."""
-        edges = [e for j in range(len(self.edges.ring(k)))
-                 for e in (self.edges.vertical(k, j), self.edges.flat(_TOP, k, j),
-                           self.edges.flat(_BOTTOM, k, j)) if e is not None]
+        if k not in self._round:
+            edges = [e for j in range(len(self.edges.ring(k)))
+                     for e in (self.edges.vertical(k, j), self.edges.flat(_TOP, k, j),
+                               self.edges.flat(_BOTTOM, k, j)) if e is not None]
+            self._round[k] = (edges, np.array([e.a for e in edges]).reshape(-1, 3),
+                              np.array([e.d for e in edges]).reshape(-1, 3))
+        edges, ea, ed = self._round[k]
         if not edges:
             return None
-        t, length = _bends(p, q, np.array([e.a for e in edges]), np.array([e.d for e in edges]))
+        t, length = _bends(p, q, ea, ed)
         order = np.argsort(length)
-        # the shortest bends first, a few at a time: the first fine one is taken, and it is
-        # mostly among the first
-        for lo in range(0, len(order), _WRAP_BATCH):
-            part = order[lo:lo + _WRAP_BATCH]
+        # the shortest bends first, a few at a time (then four times as many each time): the
+        # first fine one is taken, and it is mostly among the first
+        lo, size = 0, _WRAP_BATCH
+        while lo < len(order):
+            part = order[lo:lo + size]
+            lo, size = lo + size, size * 4
             x = np.array([edges[i].a + t[i] * edges[i].d for i in part])
             a = np.concatenate([np.repeat(p[None], len(x), axis=0), x])
             b = np.concatenate([x, np.repeat(q[None], len(x), axis=0)])

@@ -301,18 +301,23 @@ def test_a_subset_of_prisms_is_the_same_as_making_it_anew():
     assert len(prisms.subset([])) == 0
 
 
-def test_splices_go_on_over_what_the_path_went_round(kernels):
+@pytest.mark.parametrize("climbs", [True, False])
+def test_splices_go_on_to_the_higher_end_over_what_the_path_went_round(kernels, climbs):
     from planner.planners import _splices
     from planner.progress import Budget
 
     # a tall box passed round its corner, then a low wide one passed round its far end: from
-    # the first bend the vertical plane to the target goes over the low one, far shorter
-    s = Scenario(start=[0, 0, 20], target=[200, 0, 20], max_alt=150,
+    # the bend after the tall box the vertical plane to the (higher) target goes over the low
+    # one, far shorter; the same path flown the other way splices from the (higher) start
+    s = Scenario(start=[0, 0, 20], target=[200, 0, 25], max_alt=150,
                  obstacles=[box(1, 40, -30, 60, 10, 120), box(2, 120, -60, 140, 60, 30)])
+    w = np.array([[0, 0, 20], [40 - D, -30 - D, 20], [60 + D, -30 - D, 20],
+                  [120 - D, -60 - D, 20], [140 + D, -60 - D, 20], [200, 0, 25]])
+    if not climbs:
+        s = s.replace(start=s.target, target=s.start)
+        w = w[::-1].copy()
     pr = inflate(s.obstacles, D)
     cfg = PlannerConfig()
-    w = np.array([[0, 0, 20], [40 - D, -30 - D, 20], [60 + D, -30 - D, 20],
-                  [120 - D, -60 - D, 20], [140 + D, -60 - D, 20], [200, 0, 20]])
     assert np.all(segments_free(pr, w[:-1], w[1:], kernels=kernels))
     found = _splices(s, pr, cfg, kernels, Budget(cfg.planner), w)
     assert found
@@ -320,10 +325,12 @@ def test_splices_go_on_over_what_the_path_went_round(kernels):
         assert path_length(c) < path_length(w), name
         verify_path(s, c)
     name, c = found[0]
-    assert name == "on from bend 2"
+    if not climbs:  # compare as flown from the lower end
+        c, w = c[::-1], w[::-1]
+    assert name == ("on from bend 2" if climbs else "up to bend 3")
     np.testing.assert_array_equal(c[:3], w[:3])
-    # the rest lies in the vertical plane through that bend and the target, over the low box
-    d = s.target[:2] - w[2, :2]
+    # the rest lies in the vertical plane through that bend and the higher end, over the low box
+    d = w[-1, :2] - w[2, :2]
     rel = c[2:, :2] - w[2, :2]
     assert np.allclose(rel[:, 0] * d[1] - rel[:, 1] * d[0], 0.0, atol=1e-6)
     assert c[3:-1, 2].max() == pytest.approx(30 + D)
