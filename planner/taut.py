@@ -353,8 +353,8 @@ class _Taut:
                   movable: np.ndarray) -> bool:
         """Move the movable bends from ``old_t`` towards ``new_t`` as far as the segments stay
         fine, halving the step up to ``_PART_STEPS`` times; where a step makes each bad
-        segment enter one prism that a bend round it avoids, take those bends. Whether the
-        path moved."""
+        segment enter one prism that a bend round it avoids, take those bends if the path is
+        shorter with them (else halve on). Whether the path moved."""
         step = 1.0
         for _ in range(_PART_STEPS):
             step *= 0.5
@@ -362,8 +362,9 @@ class _Taut:
             pts = self.pts.copy()
             pts[movable] = a[movable] + t[movable, None] * d[movable]
             _, wraps, complete = self._wraps(pts)
-            if complete:
-                return self._try(pts, t, wraps)
+            # (where the detours cost more than the step saves, a shorter step may need none)
+            if complete and self._try(pts, t, wraps):
+                return True
         return False
 
     def _take(self, pts: np.ndarray, t: np.ndarray,
