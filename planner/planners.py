@@ -278,18 +278,22 @@ def plan_blovl3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     return np.array(ps), stats
 
 
-#: The planes of taut3d's exact candidates about the base line: BasePlane's own (0) and every 10
-#: degrees from 30 to 150, the vertical plane included. The other near-horizontal ones are left
-#: out: among buildings they are the costliest searches, and the level and raised candidates
-#: cover them. The vertical plane comes first: it cuts only what lies under the line between the
-#: endpoints, so its search is the cheapest, and the first path found bounds all the others.
-#: (BLOVL3D, where taut3d falls back on it, uses ``PlannerConfig.angles_deg``.)
-TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = (90.0, 0.0, *(float(a) for a in range(30, 160, 10)
-                                                         if a != 90))
+#: The planes of taut3d's exact candidates about the base line: BasePlane's own (0) and every 20
+#: degrees from 30 to 150, the vertical plane included. The near-horizontal ones (10, 20, 160,
+#: 170) are left out: among buildings they are the costliest searches, and the level and raised
+#: candidates cover them; planes every 10 degrees gave the same worst cases in the quality
+#: benchmark at 15 % more time. The vertical plane comes first: it cuts only what lies under the
+#: line between the endpoints, so its search is the cheapest, and the first path found bounds
+#: all the others. (BLOVL3D, where taut3d falls back on it, uses ``PlannerConfig.angles_deg``.)
+TAUT_PLANE_ANGLES_DEG: tuple[float, ...] = (90.0, 0.0, 30.0, 50.0, 70.0, 110.0, 130.0, 150.0)
 
 #: taut3d pulls taut only the candidates within this fraction of the shortest one, and of each
 #: kind at most so many, the shortest first ("plane": the planes' and BLOVL3D's).
 TAUT_CANDIDATE_SLACK = 0.01
+
+#: The level and raised candidates' searches go on to this fraction beyond that slack (see
+#: :func:`plan_taut3d`).
+TAUT_LEVEL_SLACK = 0.03
 TAUT_CANDIDATES = {"plane": 3, "level": 3, "raised": 3}
 
 
@@ -583,7 +587,8 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     has a path: its receding horizon changes planes on the way."""
     budget = budget or Budget(config.planner)
     kernels = load_kernels(config.kernels)
-    candidates: list[tuple[str, np.ndarray]] = []
+    # (name, path, the length it is taken by)
+    candidates: list[tuple[str, np.ndarray, float]] = []
     stats: dict = {}
     errors: list[str] = []
     # only the candidates within the slack of the shortest one (within the climb limits) are
@@ -598,13 +603,13 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     def within() -> float:
         return shortest * (1.0 + TAUT_CANDIDATE_SLACK)
 
-    def keep(name: str, w: np.ndarray | None) -> None:
+    def keep(name: str, w: np.ndarray | None, estimate: float | None = None) -> None:
         nonlocal shortest
         if w is None:
             return
         length = path_length(w)
-        if length <= within():
-            candidates.append((name, w))
+        if (length if estimate is None else estimate) <= within():
+            candidates.append((name, w, length if estimate is None else estimate))
             if length < shortest and np.all(slopes_ok(w[:-1], w[1:], scenario)):
                 shortest = length
 
@@ -630,8 +635,14 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         if math.isfinite(shortest):
             bound = shortest + 1e-6
             near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
-    for name, w in _level_candidates(scenario, near, config, kernels, budget, within):
-        keep(name, w)
+    # a level candidate climbs at its ends, where the taut pass spreads the climb over the way:
+    # they are searched within a wider slack, and kept by the length they would have with the
+    # climb spread evenly (their horizontal length and the rise)
+    rise = float(abs(scenario.target[2] - scenario.start[2]))
+    for name, w in _level_candidates(scenario, near, config, kernels, budget,
+                                     lambda: within() * (1.0 + TAUT_LEVEL_SLACK)):
+        keep(name, w, math.hypot(path_length(w[:, :2]), rise) if name.startswith("level")
+             else None)
     if not candidates:
         raise NoPathError("taut3d: neither any plane through start and target nor BLOVL3D "
                           "has a path (" + "; ".join(errors) + ")")
@@ -639,17 +650,17 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     # every segment within the limits), so a candidate too steep somewhere cannot be used
     steep: list[str] = []
     fine = []
-    for name, w in candidates:
+    for name, w, e in candidates:
         slopes = slopes_ok(w[:-1], w[1:], scenario)
         if np.all(slopes):
-            fine.append((name, w))
+            fine.append((name, w, e))
         else:
             i = int(np.nonzero(~slopes)[0][0])
             steep.append(f"{name}: segment {i} {np.round(w[i], 2).tolist()} -> "
                          f"{np.round(w[i + 1], 2).tolist()}")
     # and it shortens a path by a few per cent at most: the candidates far longer than the
     # shortest cannot win
-    raw = np.array([path_length(w) for _, w in fine])
+    raw = np.array([path_length(w) for _, w, _ in fine])
     # several planes often give the same path (where it bends on the same edges): one of each;
     # the level and raised candidates shorten more in the taut pass than the others (their
     # legs and levels are far from taut), so the shortest of each pool are taken
@@ -660,8 +671,17 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK) and key not in seen:
             seen.add(key)
             kind = fine[i][0].split()[0]
-            pools[kind if kind in pools else "plane"].append(fine[i])
+            pools[kind if kind in pools else "plane"].append(fine[i][:2])
     candidates = [c for kind, most in TAUT_CANDIDATES.items() for c in pools[kind][:most]]
+    # and the level candidate shortest with its climb spread evenly (mostly the highest: the
+    # ceiling, over everything lower; of equal ones the highest), where it is not among them
+    spread = [(round(e, 6), -float(w[:, 2].max()), i) for i, (name, w, e) in enumerate(fine)
+              if name.startswith("level")]
+    if spread and min(spread)[0] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK):
+        name, w, _ = fine[min(spread)[2]]
+        key = np.round(w, 3).tobytes()
+        if all(np.round(c, 3).tobytes() != key for _, c in candidates):
+            candidates.append((name, w))
     best = None
     for name, w in candidates:
         budget.tick(0)

@@ -223,14 +223,27 @@ def test_docstring_examples():
 
 
 @pytest.mark.slow
-def test_taut3d_flies_over_the_low_and_round_the_tall_where_no_plane_holds_the_path():
-    """Non-convex obstacles under a 120 m ceiling, 5 m clearance: the shortest path climbs over
-    the low obstacles near the start and threads round the tall ones, a path no plane through
-    start and target holds (the plane candidates alone came to 7.4 % over the reference here).
-    taut3d's level candidates find it: within 0.2 % of a reference at 20 m spacing."""
+@pytest.mark.parametrize("case, most", [
+    # the shortest path climbs over the low obstacles near the start and threads round the tall
+    # ones under the ceiling, a path no plane through start and target holds (the plane
+    # candidates alone came to 7.4 % over the reference): the level candidates find it
+    (("nonconvex", 200, 5.0, 120.0, 1), 1.002),
+    # it goes round the first obstacles and then climbs above the target's height over tall
+    # ones (1.13 % over before): the splices from the bends find it
+    (("nonconvex", 200, 5.0, None, 3), 1.002),
+    # it flies just under the ceiling over everything lower (1.32 % over before): the ceiling's
+    # level candidate, taken by its length with the climb spread evenly
+    (("nonconvex", 200, 5.0, 120.0, 4), 1.005),
+    # a level path whose bends slide down only part of the way at first (0.97 % over before:
+    # the taut pass stopped where the first part-way step's detours cost more than it saved)
+    (("paper", 100, 5.0, 120.0, 1), 1.002),
+], ids=lambda v: "-".join(map(str, v)) if isinstance(v, tuple) else str(v))
+def test_taut3d_within_a_fraction_of_a_percent_where_it_once_was_not(case, most):
+    """taut3d against a reference at 20 m spacing on the held-out scenarios that were over or
+    near the 1 % aim in earlier versions (each fixed by the part named beside it)."""
     from mavlink_bridge.bench.quality import _scenario
 
-    s = _scenario("nonconvex", 200, 5.0, 120.0, 1)
+    s = _scenario(*case)
     p = plan(s, PlannerConfig(planner="taut3d"))
     r = reference_path(s, upper_bound_m=p.length_m, spacing_m=20.0)
-    assert p.length_m <= 1.002 * r.length_m, (p.length_m, r.length_m)
+    assert p.length_m <= most * r.length_m, (p.length_m, r.length_m)
