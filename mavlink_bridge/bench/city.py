@@ -37,15 +37,22 @@ def city(path: str | os.PathLike, *,
     and the largest peak resident memory of the runs."""
     PlannerConfig(kernels=kernels)  # a ConfigError naming a bad backend, before any child
     out: dict = {"scenario": str(path), "kernels": kernels, "runs": {}}
-    for name in planners:
-        runs = []
-        for _ in range(repeats):
+    every: dict[str, list[dict]] = {name: [] for name in planners}
+    # the planners take turns, so that a shared machine's drifting load weighs on them alike;
+    # a planner that failed once is not run again
+    for _ in range(repeats):
+        for name in planners:
+            runs = every[name]
+            if any("error" in r for r in runs):
+                continue
             proc = subprocess.run([sys.executable, "-c", _CHILD, str(path), name, kernels],
                                   capture_output=True, text=True, check=False)
             if proc.returncode != 0:
                 runs.append({"error": proc.stderr.strip().splitlines()[-1:]})
-                break
+                continue
             runs.append(json.loads(proc.stdout))
+    for name in planners:
+        runs = every[name]
         ok = [r for r in runs if "error" not in r]
         out["runs"][name] = {
             "time_s": summary([r["time_s"] for r in ok]),

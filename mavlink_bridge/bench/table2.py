@@ -45,21 +45,26 @@ def table2(*, sizes: Sequence[int] = (50, 75, 100, 125, 150, 175, 200), runs: in
     rows = []
     for n in sizes:
         row: dict = {"obstacles": n, "paper": PAPER_TABLE2.get(n)}
-        for name in planners:
-            times, lengths, failures, waypoints = [], [], [], []
-            for k in range(runs):
-                s = random_scenario(n, seed=seed + k, kind=kind)
+        got: dict[str, dict[str, list]] = {name: {"times": [], "lengths": [], "failures": [],
+                                                  "waypoints": []} for name in planners}
+        # the planners take turns on each scenario, so that a shared machine's load, which
+        # drifts over seconds, weighs on them alike
+        for k in range(runs):
+            s = random_scenario(n, seed=seed + k, kind=kind)
+            for name in planners:
+                g = got[name]
                 t0 = time.perf_counter()
                 try:
                     p = plan(s, PlannerConfig(planner=name, kernels=kernels))
                 except PlanningError as exc:
-                    failures.append(f"seed {seed + k}: {exc}")
+                    g["failures"].append(f"seed {seed + k}: {exc}")
                     continue
-                times.append(time.perf_counter() - t0)
-                lengths.append(p.length_m)
-                waypoints.append(len(p.waypoints))
-            row[name] = {"time_s": summary(times), "length_m": summary(lengths),
-                         "waypoints": summary(waypoints), "failures": failures}
+                g["times"].append(time.perf_counter() - t0)
+                g["lengths"].append(p.length_m)
+                g["waypoints"].append(len(p.waypoints))
+        for name, g in got.items():
+            row[name] = {"time_s": summary(g["times"]), "length_m": summary(g["lengths"]),
+                         "waypoints": summary(g["waypoints"]), "failures": g["failures"]}
         rows.append(row)
     return {"protocol": f"{runs} random '{kind}' scenarios per size, seeds {seed}..{seed + runs - 1}",
             "warm_up_s": warm_s, "kernels": backend, "rows": rows}
