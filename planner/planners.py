@@ -702,15 +702,20 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                           f"climbs or descends too steeply somewhere ({'; '.join(steep)}); "
                           f"taut3d plans no spirals, so a target much higher or lower than "
                           f"the start needs more room or a gentler limit")
-    for name, w in _splices(scenario, near, config, kernels, budget, best[1]):
+    spliced = _splices(scenario, near, config, kernels, budget, best[1])
+    for name, w in spliced:
         budget.tick(0)
         taut = pull_taut(near, w, scenario=scenario, kernels=kernels)
         length = path_length(taut)
         if length < best[2] - 1e-9:
             best = (f"{best[0].split(', ')[0]}, {name}", taut, length)
     name, w, _ = best
+    # its own steps: the taut passes, and the planes through start and target it searched (and
+    # BLOVL3D's, where it ran)
     stats = dict(stats) if stats else {"iterations": 0, "planes_tried": 0, "core_calls": 0,
                                         "planes": []}
+    stats["iterations"] = len(candidates) + len(spliced)
+    stats["planes_tried"] = stats.get("planes_tried", 0) + len(TAUT_PLANE_ANGLES_DEG)
     stats["candidate"] = name
     stats["candidates"] = len(candidates)
     return w, stats

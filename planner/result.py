@@ -93,8 +93,8 @@ _MEASURES = ("time_s", "verify_time_s", "min_obstacle_distance_m")
 class PlanStats:
     """What the planner measured, the plan's ``stats`` (in a plan file, its ``"stats"`` object).
 
-    ``iterations`` the planner's steps (BLOVL3D: waypoints moved to; BLOVL: legs); ``planes_tried``
-    planes searched, ``failed_planes`` those without a path, ``pruned_planes`` those given up as
+    ``iterations`` the planner's steps (BLOVL3D: waypoints moved to; BLOVL: legs; taut3d: taut
+    passes); ``planes_tried`` planes searched (taut3d: those through start and target), ``failed_planes`` those without a path, ``pruned_planes`` those given up as
     unable to win; ``core_calls`` Core or exact searches; ``planes`` the chosen planes, one per
     iteration (drawn by ``blovl plan --planes``); ``guard`` why the planner took a fallback, if
     it did; ``time_s`` planning seconds, ``verify_time_s`` the verification's;
