@@ -20,8 +20,8 @@ PAPER_ANGLES_DEG: tuple[float, ...] = (0.0, 10.0, 30.0, 45.0, 60.0, 120.0, 135.0
 
 PLANNERS = ("taut3d", "blovl2d", "blovl3d", "vg2d")
 
-#: The planner of plan, upload, fly and demo unless asked for another: BLOVL3D's path and the
-#: exact path of each plane, pulled taut in 3D (planner.planners.plan_taut3d).
+#: The planner of plan, upload, fly and demo unless asked for another: the exact paths of a few
+#: planes and flight levels, pulled taut in 3D (planner.planners.plan_taut3d).
 DEFAULT_PLANNER = "taut3d"
 
 #: How Core reads the paper's "obstacles on the base line and their extensions":

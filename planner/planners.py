@@ -8,12 +8,14 @@
   keep the shortest of those paths, advance to its second waypoint, repeat until at the target.
 - ``vg2d``: the exact shortest path of the 2D problem (the visibility graph among all
   footprints), with the same altitude profile as blovl2d: a baseline to compare BLOVL with.
-- ``taut3d`` (the default): BLOVL3D's path, the exact shortest path of each rotated plane
-  through start and target, and paths at a few flight levels (the exact 2D path among the
-  obstacles that reach the level, joined to start and target in vertical planes: over the lower
-  obstacles, round the taller ones), the shortest few pulled taut in 3D (:mod:`planner.taut`:
-  every bend slides along the obstacle edge it wraps, round corners, and bends no longer needed
-  are dropped); the shortest of them within the climb limits. The only planner that honours
+- ``taut3d`` (the default): the exact shortest path of each rotated plane through start and
+  target, paths at a few flight levels (the exact 2D path among the obstacles that reach the
+  level, joined to start and target in vertical planes: over the lower obstacles, round the
+  taller ones) and raised paths, the shortest few pulled taut in 3D (:mod:`planner.taut`: every
+  bend slides along the obstacle edge it wraps, round corners, and bends no longer needed are
+  dropped); the shortest of them within the climb limits, spliced with the vertical planes from
+  its bends to the higher endpoint and pulled taut again where that is shorter (BLOVL3D runs
+  only where no plane through start and target has a path). The only planner that honours
   ``max_climb_deg`` / ``max_descent_deg`` (for the others a path that breaks them is no path).
 
 Each returns (waypoints (N, 3), stats). Every leg they produce avoids the inflated obstacles by

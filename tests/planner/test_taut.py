@@ -1,4 +1,5 @@
-"""taut3d, the default planner: analytic shortest paths, never longer than blovl3d, and the 3D
+"""taut3d, the default planner: analytic shortest paths, never longer than blovl3d on a seeded
+set (it no longer contains BLOVL3D's path, so this is measured, not built in), and the 3D
 free-space test and the taut solver of its shortening pass against independent oracles."""
 
 from __future__ import annotations
