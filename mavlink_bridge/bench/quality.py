@@ -24,11 +24,13 @@ JSON too), and extremitypathfinder where the problem is 2D.
 from __future__ import annotations
 
 import math
+import os
 import statistics
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
-from planner import PlannerConfig, PlanningError, plan, warm_up
+from planner import PlannerConfig, PlanningError, load_scenario, plan, warm_up
 from planner.api import kernels_backend
 from planner.config import PLANNERS
 from planner.generate import KINDS, PAPER_TARGET, random_scenario
@@ -77,6 +79,24 @@ def _scenario(kind: str, n: int, clearance: float, ceiling: float | None, seed: 
               min(PAPER_TARGET[2], ceiling - CEILING_TARGET_BELOW_M))
     return random_scenario(n, seed=seed, kind=kind, clearance=clearance, max_alt=ceiling,
                            target=target, name=f"{name}-ceiling{ceiling:g}")
+
+
+def _city_label(path: str | os.PathLike) -> str:
+    """A city's kind in the table: its file's name, or its folder's where the file is called
+    scenario.json."""
+    p = Path(path)
+    return p.parent.name if p.stem == "scenario" and p.parent.name else p.stem
+
+
+def _city_scenario(city, label: str, clearance: float, ceiling: float | None):
+    """A real city's scenario with the cell's clearance and ceiling (the target lowered under
+    the ceiling as for the random kinds)."""
+    name = f"{label}-clr{clearance:g}"
+    if ceiling is None:
+        return city.replace(clearance=clearance, name=name)
+    t = city.target
+    return city.replace(clearance=clearance, max_alt=ceiling, name=f"{name}-ceiling{ceiling:g}",
+                        target=(t[0], t[1], min(float(t[2]), ceiling - CEILING_TARGET_BELOW_M)))
 
 
 def _plan_one(scenario, name: str, kernels: str) -> dict:
@@ -150,7 +170,8 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
             planners: Sequence[str] = QUALITY_PLANNERS,
             peers: bool | None = None, peer_budgets_s: Sequence[float] = (0.1, 1.0),
             spacing_m: float = 5.0, refine: str = "sample", seed0: int = 0,
-            kernels: str = "auto", progress: Callable[[str], object] | None = None) -> dict:
+            kernels: str = "auto", progress: Callable[[str], object] | None = None,
+            cities: Sequence[str | os.PathLike] = ()) -> dict:
     """Run the quality benchmark; returns the JSON-ready result (see :func:`format_quality`).
 
     Parameters
@@ -167,6 +188,9 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
     refine : "sample" (the reference again at half the spacing for the first scenario of each
         kind and size), "all" or "none".
     progress : called with a line per scenario.
+    cities : scenario files of real cities: each is a kind of its own (named after its file, or
+        its folder for a scenario.json), one scenario per clearance and ceiling, its own start
+        and target (under a ceiling the target is lowered as for the random kinds).
 
     Result keys: ``protocol``, ``spacing_m``, ``kernels``, ``taut_backend``, ``warm_up_s``,
     ``planners``, ``skipped_planners``, ``peers`` (installed, enabled, budgets, what the length
@@ -190,52 +214,57 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
     have = peer_mod.available()
     use_peers = any(have.values()) if peers is None else bool(peers)
     have = {k: v and use_peers for k, v in have.items()}
+    real = [(_city_label(path), load_scenario(path)) for path in cities]
     warm_s = warm_up(kernels=kernels)
     cells = _cells(kinds, sizes, clearances, ceilings)
+    # (kind, obstacles, clearance, ceiling, seed, scenario): the random ones, then the cities
+    jobs = [(kind, n, clearance, ceiling, seed0 + j, None)
+            for kind, n, clearance, ceiling in cells for j in range(scenarios_per_cell)]
+    jobs += [(label, len(city.obstacles), float(c), ceiling, None, city)
+             for label, city in real for c in clearances for ceiling in ceilings]
     rows = []
     refined: set[tuple[str, int]] = set()
-    total = len(cells) * scenarios_per_cell
-    for kind, n, clearance, ceiling in cells:
-        for j in range(scenarios_per_cell):
-            seed = seed0 + j
-            s = _scenario(kind, n, clearance, ceiling, seed)
-            runs = {name: _plan_one(s, name, kernels) for name in run_planners}
-            lengths = [r["length_m"] for r in runs.values() if r["ok"]]
-            row: dict = {"kind": kind, "obstacles": n, "clearance_m": clearance,
-                         "ceiling_m": ceiling, "max_alt_m": s.max_alt, "seed": seed,
-                         "name": s.name, "runs": runs}
-            ref_len = None
-            if lengths:
-                upper = min(lengths)
-                try:
-                    ref = reference_path(s, upper_bound_m=upper, spacing_m=spacing_m,
-                                         kernels=kernels)
-                except PlanningError as exc:
-                    row["reference"] = {"error": f"{type(exc).__name__}: {exc}"}
-                else:
-                    ref_len = ref.length_m
-                    d = ref.to_dict()
-                    d.pop("waypoints")
-                    row["reference"] = d
-                    if refine == "all" or (refine == "sample" and (kind, n) not in refined):
-                        refined.add((kind, n))
-                        fine = reference_path(s, upper_bound_m=upper, spacing_m=spacing_m / 2,
-                                              kernels=kernels)
-                        row["refinement"] = {
-                            "spacings_m": [spacing_m, spacing_m / 2],
-                            "lengths_m": [ref.length_m, fine.length_m],
-                            "points": [ref.points, fine.points],
-                            "time_s": [ref.time_s, fine.time_s],
-                            "change": (ref.length_m - fine.length_m) / fine.length_m}
+    total = len(jobs)
+    for kind, n, clearance, ceiling, seed, city in jobs:
+        s = (_scenario(kind, n, clearance, ceiling, seed) if city is None else
+             _city_scenario(city, kind, clearance, ceiling))
+        runs = {name: _plan_one(s, name, kernels) for name in run_planners}
+        lengths = [r["length_m"] for r in runs.values() if r["ok"]]
+        row: dict = {"kind": kind, "obstacles": n, "clearance_m": clearance,
+                     "ceiling_m": ceiling, "max_alt_m": s.max_alt, "seed": seed,
+                     "name": s.name, "runs": runs}
+        ref_len = None
+        if lengths:
+            upper = min(lengths)
+            try:
+                ref = reference_path(s, upper_bound_m=upper, spacing_m=spacing_m,
+                                     kernels=kernels)
+            except PlanningError as exc:
+                row["reference"] = {"error": f"{type(exc).__name__}: {exc}"}
             else:
-                row["reference"] = {"error": "no planner found a path to bound the search"}
-            if use_peers:
-                runs.update(_peer_runs(s, kernels, peer_budgets_s, seed, have,
-                                       runs.get("vg2d")))
-            row["beats_reference"] = _ratios(runs, ref_len)
-            rows.append(row)
-            if progress is not None:
-                progress(_progress_line(len(rows), total, row))
+                ref_len = ref.length_m
+                d = ref.to_dict()
+                d.pop("waypoints")
+                row["reference"] = d
+                if refine == "all" or (refine == "sample" and (kind, n) not in refined):
+                    refined.add((kind, n))
+                    fine = reference_path(s, upper_bound_m=upper, spacing_m=spacing_m / 2,
+                                          kernels=kernels)
+                    row["refinement"] = {
+                        "spacings_m": [spacing_m, spacing_m / 2],
+                        "lengths_m": [ref.length_m, fine.length_m],
+                        "points": [ref.points, fine.points],
+                        "time_s": [ref.time_s, fine.time_s],
+                        "change": (ref.length_m - fine.length_m) / fine.length_m}
+        else:
+            row["reference"] = {"error": "no planner found a path to bound the search"}
+        if use_peers:
+            runs.update(_peer_runs(s, kernels, peer_budgets_s, seed or 0, have,
+                                   runs.get("vg2d")))
+        row["beats_reference"] = _ratios(runs, ref_len)
+        rows.append(row)
+        if progress is not None:
+            progress(_progress_line(len(rows), total, row))
     return {
         "protocol": (f"{scenarios_per_cell} random scenario(s) per cell (kind, obstacles, "
                      f"clearance, ceiling), seeds {seed0}..{seed0 + scenarios_per_cell - 1}; "
@@ -247,7 +276,8 @@ def quality(*, kinds: Sequence[str] | None = None, sizes: Sequence[int] = (100, 
                   "budgets_s": list(peer_budgets_s),
                   "length": "OMPL: after OMPL's own simplifySolution (at most 1 s, not counted "
                             "in time_s); raw_length_m: before"},
-        "kinds": list(kinds), "sizes": [int(n) for n in sizes],
+        "kinds": list(kinds), "cities": [str(path) for path in cities],
+        "sizes": [int(n) for n in sizes],
         "clearances_m": [float(c) for c in clearances], "ceilings_m": list(ceilings),
         "scenarios": rows, "cells": _cell_table(rows), "summary": _summary(rows),
         "taut3d_vs_bitstar": _taut_vs_bitstar(rows, max(peer_budgets_s, default=1.0)),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -72,6 +73,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--kinds", type=lambda t: tuple(k.strip() for k in t.split(",") if k.strip()),
                    default=None, metavar="KIND,...",
                    help="scenario kinds (default: all of planner.generate.KINDS)")
+    q.add_argument("--city", dest="cities", action="append", default=[], metavar="SCENARIO",
+                   help="also a real city's scenario file (e.g. ../shared/data/"
+                        "osm-manhattan-ues/scenario.json), with each clearance and ceiling; "
+                        "with --kinds none only the cities")
     q.add_argument("--peers", action=argparse.BooleanOptionalAction, default=None,
                    help="compare with OMPL's BIT* and RRT* and extremitypathfinder (default: "
                         "where installed, pip install blovl[peers])")
@@ -200,12 +205,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
             opts["scenarios_per_cell"] = args.scenarios
         if args.sizes is not _TABLE2_SIZES:
             opts["sizes"] = args.sizes
-        if args.kinds is not None:
+        if args.kinds == ("none",) and args.cities:
+            opts["kinds"] = ()
+        elif args.kinds is not None:
             bad = [k for k in args.kinds if k not in KINDS]
             if bad or not args.kinds:
                 raise BridgeInputError(f"--kinds: {', '.join(bad) or 'none given'}: expected "
-                                       f"some of {', '.join(KINDS)}")
+                                       f"some of {', '.join(KINDS)}"
+                                       + (" (or none, with --city)" if args.kinds == ("none",)
+                                          else ""))
             opts["kinds"] = args.kinds
+        for path in args.cities:
+            if not os.path.isfile(path):
+                raise BridgeInputError(f"--city {path}: no such file")
+        opts["cities"] = args.cities
         q = bench_quality.quality(peers=args.peers, seed0=args.seed, kernels=kernels(),
                                   progress=lambda line: print(line, file=sys.stderr), **opts)
         results["quality"] = q

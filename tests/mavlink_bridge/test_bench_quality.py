@@ -21,7 +21,8 @@ from planner.sections import inflate
 from planner.verify import verify_path
 
 RESULT_KEYS = {"protocol", "spacing_m", "refine", "kernels", "taut_backend", "warm_up_s",
-               "planners", "skipped_planners", "peers", "kinds", "sizes", "clearances_m",
+               "planners", "skipped_planners", "peers", "kinds", "cities", "sizes",
+               "clearances_m",
                "ceilings_m", "scenarios", "cells", "summary", "taut3d_vs_bitstar",
                "beat_reference", "refinement", "time_s"}
 ROW_KEYS = {"kind", "obstacles", "clearance_m", "ceiling_m", "max_alt_m", "seed", "name",
@@ -113,6 +114,44 @@ def test_ceiling_variant_lowers_max_alt_and_target():
     # walls2d sets its own ceiling: no ceiling variant
     assert cells == [("paper", None, 300.0), ("paper", 120.0, 120.0), ("walls2d", None, 200.0)]
     check_ratios(r)
+
+
+def test_a_real_city_is_a_kind_of_its_own_with_each_clearance_and_ceiling(tmp_path):
+    from planner.io import save_scenario
+
+    path = tmp_path / "somecity" / "scenario.json"
+    path.parent.mkdir()
+    save_scenario(random_scenario(12, seed=4, kind="city"), path)
+    r = quality(kinds=(), cities=[path], clearances=(0.0, 5.0), ceilings=(None, 120.0),
+                peers=False, refine="none", planners=("taut3d", "blovl3d"))
+    assert r["cities"] == [str(path)] and r["kinds"] == []
+    cells = [(c["kind"], c["obstacles"], c["clearance_m"], c["ceiling_m"], c["max_alt_m"])
+             for c in r["cells"]]
+    assert cells == [("somecity", 12, 0.0, None, 300.0), ("somecity", 12, 0.0, 120.0, 120.0),
+                     ("somecity", 12, 5.0, None, 300.0), ("somecity", 12, 5.0, 120.0, 120.0)]
+    assert [row["name"] for row in r["scenarios"]] == [
+        "somecity-clr0", "somecity-clr0-ceiling120", "somecity-clr5", "somecity-clr5-ceiling120"]
+    assert all(row["seed"] is None for row in r["scenarios"])
+    check_ratios(r)
+
+
+def test_cli_quality_city_options(tmp_path, monkeypatch, capsys):
+    calls = []
+    monkeypatch.setattr(bench_quality, "quality", lambda **kw: calls.append(kw) or {})
+    monkeypatch.setattr(bench_quality, "format_quality", lambda r: "table")
+    city = tmp_path / "c.json"
+    city.write_text("{}")
+    assert cli.main(["bench", "--suite", "quality", "--kinds", "none", "--city", str(city)]) == 0
+    (kw,) = calls
+    assert kw["kinds"] == () and kw["cities"] == [str(city)]
+    capsys.readouterr()
+    missing = tmp_path / "nowhere.json"
+    assert cli.main(["bench", "--suite", "quality", "--city", str(missing)]) == 2
+    assert f"--city {missing}: no such file" in capsys.readouterr().err
+    # no kinds and no city: nothing to run
+    assert cli.main(["bench", "--suite", "quality", "--kinds", "none"]) == 2
+    assert "(or none, with --city)" in capsys.readouterr().err
+    assert len(calls) == 1
 
 
 def test_bad_options():
