@@ -416,10 +416,17 @@ def entered(r, ax, ay, bx, by):
     return hits
 
 
+#: The tangent test's tolerance (metres): ten times ``TOL_M``. It only prunes edges (each
+#: edge it keeps is still tested for visibility), so it errs on keeping them: a segment that
+#: passes within ``TOL_M`` of a vertex counts as passing through it, and the edge that bends
+#: there instead, nearly along the ring edge, must not be pruned as crossing it.
+_TANGENT_TOL_M = 10.0 * TOL_M
+
+
 @_kernel
 def _tangent(verts, nxt, prv, v, ox, oy):
-    """Whether the line from vertex v to (ox, oy) keeps both ring neighbours of v on one side:
-    only such edges can be on a shortest path."""
+    """Whether the line from vertex v to (ox, oy) keeps both ring neighbours of v on one side
+    (within ``_TANGENT_TOL_M``): only such edges can be on a shortest path."""
     cx = verts[v, 0]
     cy = verts[v, 1]
     dx = ox - cx
@@ -431,7 +438,8 @@ def _tangent(verts, nxt, prv, v, ox, oy):
     q = nxt[v]
     o1 = (dx * (verts[p, 1] - cy) - dy * (verts[p, 0] - cx)) / ld
     o2 = (dx * (verts[q, 1] - cy) - dy * (verts[q, 0] - cx)) / ld
-    return not ((o1 > TOL_M and o2 < -TOL_M) or (o1 < -TOL_M and o2 > TOL_M))
+    tol = _TANGENT_TOL_M
+    return not ((o1 > tol and o2 < -tol) or (o1 < -tol and o2 > tol))
 
 
 @_kernel

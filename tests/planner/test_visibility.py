@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from planner import NoPathError
@@ -133,6 +133,10 @@ polys = st.lists(st.tuples(st.floats(5, 190), st.floats(-60, 60), st.floats(2, 3
 def test_exact_path_is_free_and_no_longer_than_blovl(kernels):
     @settings(max_examples=200 if kernels.name == "compiled" else 15, deadline=None)
     @given(polys)
+    # found by this test: the second box's base 1.2e-7 m under the first's, so that the
+    # straight way passes within the tolerance of the first box's corners (through them) and
+    # the bend at its corner runs 1.2e-7 m off its edge; the tangent test pruned that bend
+    @example([(5.0, 0.0, 2.0, 4.0), (9.0, -1.192092896e-07, 2.0, 2.0)])
     def check(boxes):
         shapes = [sq(x, y, x + w, y + h) for x, y, w, h in boxes]
         s, t = np.array([0.0, 0.0]), np.array([200.0, 3.0])
