@@ -383,12 +383,14 @@ def format_quality(result: dict) -> str:
     else:
         lines.append(f"peers: {', '.join(k for k, v in pe['installed'].items() if v)}; "
                      f"OMPL lengths after its simplifySolution, time = the solve's budget")
-    head = (f"{'kind':<9} {'n':>4} {'clr':>4} {'max_alt':>7} | {'planner':<20} "
+    wide = max([9] + [len(c["kind"]) for c in result["cells"]])
+    head = (f"{'kind':<{wide}} {'n':>4} {'clr':>4} {'max_alt':>7} | {'planner':<20} "
             f"{'median':>7} {'worst':>7} {'med s':>7} {'closest m':>9} {'fail':>4}")
     lines += [head, "-" * len(head)]
     for c in result["cells"]:
-        cell = (f"{c['kind']:<9} {c['obstacles']:>4} {c['clearance_m']:>4g} "
-                f"{c['max_alt_m']:>7g}")
+        # (a city's own scenario may have no ceiling)
+        top = "none" if c["max_alt_m"] is None else f"{c['max_alt_m']:g}"
+        cell = f"{c['kind']:<{wide}} {c['obstacles']:>4} {c['clearance_m']:>4g} {top:>7}"
         for name, st in c["runs"].items():
             lines.append(
                 f"{cell} | {name:<20} {_fmt(st.get('median_ratio'), '.4f'):>7} "

@@ -121,14 +121,18 @@ def test_a_real_city_is_a_kind_of_its_own_with_each_clearance_and_ceiling(tmp_pa
 
     path = tmp_path / "somecity" / "scenario.json"
     path.parent.mkdir()
-    save_scenario(random_scenario(12, seed=4, kind="city"), path)
+    # (a city's own scenario, like the Manhattan one, may have no ceiling)
+    save_scenario(random_scenario(12, seed=4, kind="city").replace(max_alt=None), path)
     r = quality(kinds=(), cities=[path], clearances=(0.0, 5.0), ceilings=(None, 120.0),
                 peers=False, refine="none", planners=("taut3d", "blovl3d"))
     assert r["cities"] == [str(path)] and r["kinds"] == []
     cells = [(c["kind"], c["obstacles"], c["clearance_m"], c["ceiling_m"], c["max_alt_m"])
              for c in r["cells"]]
-    assert cells == [("somecity", 12, 0.0, None, 300.0), ("somecity", 12, 0.0, 120.0, 120.0),
-                     ("somecity", 12, 5.0, None, 300.0), ("somecity", 12, 5.0, 120.0, 120.0)]
+    assert cells == [("somecity", 12, 0.0, None, None), ("somecity", 12, 0.0, 120.0, 120.0),
+                     ("somecity", 12, 5.0, None, None), ("somecity", 12, 5.0, 120.0, 120.0)]
+    table = format_quality(r)
+    assert "somecity    12    0    none | taut3d" in table
+    assert "somecity    12    5     120 | taut3d" in table
     assert [row["name"] for row in r["scenarios"]] == [
         "somecity-clr0", "somecity-clr0-ceiling120", "somecity-clr5", "somecity-clr5-ceiling120"]
     assert all(row["seed"] is None for row in r["scenarios"])
