@@ -11,6 +11,7 @@ import socket
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pymap3d
@@ -373,11 +374,12 @@ def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
     # its debug log
     m = Mock("ardupilot", "--delay-ms", "200", "-vv")
     try:
-        # blovl3d: its path has more waypoints than taut3d's, so the upload is long enough
-        # to be interrupted half-way
+        # the demo's 150 obstacles: thirteen mission items (an empty scenario has four, and
+        # after the third item only the last one and the read-back were left, too short for
+        # the signal to land in on a busy machine)
+        mission = Path(__file__).resolve().parents[2] / "missions" / "demo-150-origin.json"
         proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "upload",
-                                 str(scenario_file(tmp_path)), "--connect", m.url,
-                                 "--planner", "blovl3d", "--wait", "10"],
+                                 str(mission), "--connect", m.url, "--wait", "10"],
                                 stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         try:
