@@ -365,6 +365,12 @@ def test_no_heartbeat_says_what_was_heard_instead(tmp_path, capsys):
     assert rc == 1 and "nothing arrived at all" in err
 
 
+#: ``python -m mavlink_bridge`` with SIGINT's default Python handler, whatever the parent had.
+_WITH_SIGINT = ("import runpy, signal, sys; signal.signal(signal.SIGINT, "
+                "signal.default_int_handler); sys.argv[0] = 'blovl'; "
+                "runpy.run_module('mavlink_bridge', run_name='__main__', alter_sys=True)")
+
+
 def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
     """SIGINT in the middle of an upload to ArduPilot (which replaces its mission item by
     item): exit 130, one line, and the sentence on the vehicle's mission."""
@@ -378,7 +384,9 @@ def test_ctrl_c_during_an_upload_says_what_the_vehicle_now_holds(tmp_path):
         # after the third item only the last one and the read-back were left, too short for
         # the signal to land in on a busy machine)
         mission = Path(__file__).resolve().parents[2] / "missions" / "demo-150-origin.json"
-        proc = subprocess.Popen([sys.executable, "-m", "mavlink_bridge", "upload",
+        # (SIGINT raising KeyboardInterrupt as it does at a terminal: a shell that starts the
+        # tests in the background has them ignore it, and a child inherits that)
+        proc = subprocess.Popen([sys.executable, "-c", _WITH_SIGINT, "upload",
                                  str(mission), "--connect", m.url, "--wait", "10"],
                                 stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
