@@ -485,13 +485,16 @@ def _short_of(corner: np.ndarray, towards: np.ndarray) -> np.ndarray:
 
 def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
                       kernels: Kernels, budget: Budget, bound: Callable[[], float]
-                      ) -> Iterator[tuple[str, np.ndarray]]:
+                      ) -> Iterator[tuple[str, np.ndarray, float | None]]:
     """Paths that fly over the lower obstacles and round the taller ones: for each flight
     level (:func:`_levels`), the exact 2D path at that level among the prisms that reach it,
     its corners at the level; and for each raise (:func:`_raises`) the corners of the raised
     path (:func:`_raised_path`). The corners are joined to the start and the target by legs in
     the vertical planes through them (over what lies between: :func:`_leg`). No plane through
-    start and target holds such a path where it goes over some obstacles and round others."""
+    start and target holds such a path where it goes over some obstacles and round others.
+    Each comes with, for a level path, the length it would have with its climb spread evenly
+    (its horizontal length and the rise: it climbs at its ends, where the taut pass spreads the
+    climb over the way); None for a raised one."""
     s, t = scenario.start, scenario.target
     rise = float(abs(t[2] - s[2]))
     levels, raised = [], []
@@ -519,11 +522,11 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         return math.hypot(path_length(np.concatenate([s[None], corners, t[None]])[:, :2]), rise)
 
     best = []
-    for found, key, most in ((levels, level, TAUT_LEVEL_LEGS), (raised, straight,
-                                                                 TAUT_RAISED_LEGS)):
+    for found, key, most, spread in ((levels, level, TAUT_LEVEL_LEGS, True),
+                                     (raised, straight, TAUT_RAISED_LEGS, False)):
         found.sort(key=lambda f: key(f[1]))
-        best += [f for f in found[:most] if straight(f[1]) <= bound()]
-    for name, corners in best:
+        best += [(*f, spread) for f in found[:most] if straight(f[1]) <= bound()]
+    for name, corners, spread in best:
         first = _short_of(corners[0], np.array([s[0], s[1], corners[0][2]]))
         last = _short_of(corners[-1], np.array([t[0], t[1], corners[-1][2]]))
         # each leg within what the bound leaves it (the other leg at least straight)
@@ -541,7 +544,7 @@ def _level_candidates(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
         # (the legs' planes and the level keep the altitude bounds; a straight climb from an
         # endpoint, where its leg's plane has no path, may pass under an overhang)
         if np.all(segments_free(prisms, w[:-1], w[1:], kernels=kernels)):
-            yield name, w
+            yield name, w, math.hypot(path_length(w[:, :2]), rise) if spread else None
 
 
 #: taut3d pulls taut so many of the shortest splices (:func:`_splices`).
@@ -585,12 +588,13 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     candidates (over the lower obstacles, round the taller: :func:`_level_candidates`); the
     shortest few of them pulled taut in 3D (:func:`planner.taut.pull_taut`); the shortest of
     those, spliced with the vertical planes from its bends to the higher endpoint
-    (:func:`_splices`) and pulled taut again where that shortens it. BLOVL3D runs only where no plane through start and target
-    has a path: its receding horizon changes planes on the way."""
+    (:func:`_splices`) and pulled taut again where that shortens it. BLOVL3D runs only where
+    no plane through start and target has a path: its receding horizon changes planes on the
+    way."""
     budget = budget or Budget(config.planner)
     kernels = load_kernels(config.kernels)
-    # (name, path, the length it is taken by)
-    candidates: list[tuple[str, np.ndarray, float]] = []
+    # (name, path, the length with its climb spread evenly, for the level candidates)
+    candidates: list[tuple[str, np.ndarray, float | None]] = []
     stats: dict = {}
     errors: list[str] = []
     # only the candidates within the slack of the shortest one (within the climb limits) are
@@ -611,17 +615,21 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
             return
         length = path_length(w)
         if (length if estimate is None else estimate) <= within():
-            candidates.append((name, w, length if estimate is None else estimate))
+            candidates.append((name, w, estimate))
             if length < shortest and np.all(slopes_ok(w[:-1], w[1:], scenario)):
                 shortest = length
+
+    def bound_by_shortest() -> None:
+        nonlocal bound, near
+        if not math.isfinite(bound) and math.isfinite(shortest):
+            bound = shortest + 1e-6
+            near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
 
     for angle in TAUT_PLANE_ANGLES_DEG:
         budget.tick(0)
         keep(f"plane {angle:g} deg",
              _plane_exact(scenario, near, config, kernels, angle, budget, within()))
-        if not math.isfinite(bound) and math.isfinite(shortest):
-            bound = shortest + 1e-6
-            near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
+        bound_by_shortest()
     if not math.isfinite(bound):
         # no plane through start and target has a path within the climb limits: BLOVL3D's
         # receding horizon changes planes on the way
@@ -634,17 +642,12 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
             errors.append(f"blovl3d: {exc}")
         except NoPathError as exc:
             errors.append(f"blovl3d: {exc}")
-        if math.isfinite(shortest):
-            bound = shortest + 1e-6
-            near = _within_ellipsoid(prisms, scenario.start, scenario.target, bound)
-    # a level candidate climbs at its ends, where the taut pass spreads the climb over the way:
-    # they are searched within a wider slack, and kept by the length they would have with the
-    # climb spread evenly (their horizontal length and the rise)
-    rise = float(abs(scenario.target[2] - scenario.start[2]))
-    for name, w in _level_candidates(scenario, near, config, kernels, budget,
-                                     lambda: within() * (1.0 + TAUT_LEVEL_SLACK)):
-        keep(name, w, math.hypot(path_length(w[:, :2]), rise) if name.startswith("level")
-             else None)
+        bound_by_shortest()
+    # the level candidates are searched within a wider slack and kept by their length with the
+    # climb spread evenly (see _level_candidates)
+    for name, w, spread in _level_candidates(scenario, near, config, kernels, budget,
+                                             lambda: within() * (1.0 + TAUT_LEVEL_SLACK)):
+        keep(name, w, spread)
     if not candidates:
         raise NoPathError("taut3d: neither any plane through start and target nor BLOVL3D "
                           "has a path (" + "; ".join(errors) + ")")
@@ -666,26 +669,26 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     # several planes often give the same path (where it bends on the same edges): one of each;
     # the level and raised candidates shorten more in the taut pass than the others (their
     # legs and levels are far from taut), so the shortest of each pool are taken
+    keys = [np.round(w, 3).tobytes() for _, w, _ in fine]
     seen: set[bytes] = set()
-    pools: dict[str, list[tuple[str, np.ndarray]]] = {kind: [] for kind in TAUT_CANDIDATES}
+    pools: dict[str, list[int]] = {kind: [] for kind in TAUT_CANDIDATES}
     for i in np.argsort(raw, kind="stable"):
-        key = np.round(fine[i][1], 3).tobytes()
-        if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK) and key not in seen:
-            seen.add(key)
+        if raw[i] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK) and keys[i] not in seen:
+            seen.add(keys[i])
             kind = fine[i][0].split()[0]
-            pools[kind if kind in pools else "plane"].append(fine[i][:2])
-    candidates = [c for kind, most in TAUT_CANDIDATES.items() for c in pools[kind][:most]]
+            pools[kind if kind in pools else "plane"].append(int(i))
+    chosen = [i for kind, most in TAUT_CANDIDATES.items() for i in pools[kind][:most]]
     # and the level candidate shortest with its climb spread evenly (mostly the highest: the
     # ceiling, over everything lower; of equal ones the highest), where it is not among them
-    spread = [(round(e, 6), -float(w[:, 2].max()), i) for i, (name, w, e) in enumerate(fine)
-              if name.startswith("level")]
+    spread = [(round(e, 6), -float(w[:, 2].max()), i) for i, (_, w, e) in enumerate(fine)
+              if e is not None]
     if spread and min(spread)[0] <= raw.min() * (1.0 + TAUT_CANDIDATE_SLACK):
-        name, w, _ = fine[min(spread)[2]]
-        key = np.round(w, 3).tobytes()
-        if all(np.round(c, 3).tobytes() != key for _, c in candidates):
-            candidates.append((name, w))
+        i = min(spread)[2]
+        if keys[i] not in {keys[j] for j in chosen}:
+            chosen.append(i)
+    pulled = [fine[i][:2] for i in chosen]
     best = None
-    for name, w in candidates:
+    for name, w in pulled:
         budget.tick(0)
         # (a candidate longer than the bound may leave the ellipsoid: it is pulled taut among
         # every obstacle)
@@ -716,8 +719,8 @@ def plan_taut3d(scenario: Scenario, prisms: Prisms, config: PlannerConfig,
     # BLOVL3D's, where it ran)
     stats = dict(stats) if stats else {"iterations": 0, "planes_tried": 0, "core_calls": 0,
                                         "planes": []}
-    stats["iterations"] = len(candidates) + len(spliced)
+    stats["iterations"] = len(pulled) + len(spliced)
     stats["planes_tried"] = stats.get("planes_tried", 0) + len(TAUT_PLANE_ANGLES_DEG)
     stats["candidate"] = name
-    stats["candidates"] = len(candidates)
+    stats["candidates"] = len(pulled)
     return w, stats

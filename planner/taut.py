@@ -276,7 +276,7 @@ class _Taut:
         while lo < len(order):
             part = order[lo:lo + size]
             lo, size = lo + size, size * 4
-            x = np.array([edges[i].a + t[i] * edges[i].d for i in part])
+            x = ea[part] + t[part, None] * ed[part]
             a = np.concatenate([np.repeat(p[None], len(x), axis=0), x])
             b = np.concatenate([x, np.repeat(q[None], len(x), axis=0)])
             good = self.ok(a, b)
